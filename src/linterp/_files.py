@@ -34,6 +34,13 @@ def _probe(path: Path, what: str) -> os.stat_result | None:
         raise LinterpError(f"{what} '{path}': {exc.strerror}", param=what) from None
 
 
+def _same_device(a: str | Path, b: str | Path) -> bool:
+    try:
+        return os.stat(a).st_dev == os.stat(b).st_dev
+    except OSError:
+        return False
+
+
 def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
@@ -41,18 +48,30 @@ def _umask() -> int:
 
 
 @contextlib.contextmanager
-def atomic_path(target: str | Path, *, what: str | None = None, wrap_errors: bool = True):
+def atomic_path(
+    target: str | Path,
+    *,
+    what: str | None = None,
+    wrap_errors: bool = True,
+    tmp_dir: str | Path | None = None,
+):
     """Yield a temporary path next to ``target``; on success rename it over ``target``.
 
     With ``wrap_errors`` an ``OSError`` (disk full, quota, a vanished directory) becomes a
     :class:`LinterpError` naming the target; without it the caller reports it itself.
+    ``tmp_dir`` puts the temporary file there instead (a file written for a long time, so
+    that a killed run leaves its remains in a directory of its own); it is used only when
+    it lies on the target's file system, so the rename stays atomic.
     """
     target = Path(target)
     name = f"{what} '{target}'" if what else f"'{target}'"
     if target.is_symlink():  # write through the link: the link stays, its target changes
         target = Path(os.path.realpath(target))
+    where = target.parent
+    if tmp_dir is not None and _same_device(tmp_dir, target.parent):
+        where = Path(tmp_dir)
     try:
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:80]}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{target.name[:80]}.", suffix=".tmp")
     except OSError as exc:
         if not wrap_errors:
             raise

@@ -40,26 +40,24 @@ def _value(choice) -> str | None:
 
 def _how(res) -> str:
     threads = res.extra.get("kernel_threads")  # local jobs run as numba threads
-    return f"compiled kernel, {threads} threads" if threads else res.backend
+    return f"compiled kernel, {threads} threads" if threads else res.spec.backend
 
 
 def _summary(res, path: Path | None) -> str:
-    import numpy as np
-
-    cost = res.cost
-    b = res.best()
-    finite = cost[np.isfinite(cost)]
-    params = ", ".join(f"{c}={res.columns[c][b]:.6g}" for c in res.param_columns)
-    roots = ",".join(f"{v:.6g}" for v in res.draws[b])
-    sims = res.n / res.wall_time if res.wall_time > 0 else float("inf")
+    """The lines printed for a finished run, from its :class:`TuneSummary`."""
+    spec = res.spec
+    params = ", ".join(f"{c}={v:.6g}" for c, v in res.best_params.items())
+    roots = ",".join(f"{v:.6g}" for v in res.best_draws)
+    sims = spec.n / res.wall_time if res.wall_time > 0 else float("inf")
     lines = [
-        f"tune {res.controller} p={res.p}  n={res.n}  seed={res.seed}  v_law={res.v_law}  "
-        f"scenario={res.scenario}  jobs={res.jobs} ({_how(res)}, chunks of {res.chunk_size})",
-        f"  best    C^Φ = {cost[b]:.6g}  (sim {b}; {params}; "
-        f"{'/'.join(res.draw_columns)} = {roots})",
-        f"  median  C^Φ = {np.median(cost):.6g}"
-        + (f"   (finite runs: max {finite.max():.6g})" if finite.size else ""),
-        f"  diverged    {int(res.diverged.sum())}/{res.n}",
+        f"tune {spec.controller} p={spec.p}  n={spec.n}  seed={spec.seed}  v_law={spec.v_law}  "
+        f"scenario={spec.scenario.name}  jobs={spec.jobs} ({_how(res)}, chunks of "
+        f"{spec.plan.chunk_size})",
+        f"  best    C^Φ = {res.best_cost:.6g}  (sim {res.best}; {params}; "
+        f"{'/'.join(spec.draw_columns)} = {roots})",
+        f"  median  C^Φ = {res.median:.6g}"
+        + (f"   (finite runs: max {res.finite_max:.6g})" if res.finite_max is not None else ""),
+        f"  diverged    {res.n_diverged}/{spec.n}",
         f"  wall time   {res.wall_time:.2f} s  ({sims:.0f} simulations/s)",
     ]
     if path is not None:
@@ -165,14 +163,20 @@ def _progress_bar(show: bool, description: str, total: int):
 
 
 def _run_one(files, out_dir: Path, show: bool) -> None:
-    from ..io.results import write_tune
-    from ..tuning.sampling import run_tune
+    from ..io.stream import stream_tune
+    from ..tuning.sampling import compiles_kernel
 
     spec = files.spec
+    if compiles_kernel(spec):
+        typer.echo(
+            "note: compiling the simulation kernel once (10-20 s); later runs load it from "
+            "numba's cache (`make warm` does it ahead)",
+            err=True,
+        )
     with _checkpoint_guard(files):
         with _progress_bar(show, f"p={spec.p}", spec.n) as bar:
-            res = run_tune(spec, checkpoint=files.request, progress=bar)
-        path = write_tune(res, out_dir)
+            # the table is written chunk by chunk as the run goes: memory flat in n
+            path, res = stream_tune(spec, out_dir, checkpoint=files.request, progress=bar)
     files.finish()
     typer.echo(_summary(res, path))
 
@@ -260,6 +264,7 @@ def tune(
 ):
     """Monte Carlo tuning (paper Sec. 4.1): n random root sets per p, one Parquet file per p."""
     from .._files import ensure_writable_dir, locked_dir
+    from ..io.stream import check_table_disk
     from ..tuning.sampling import parse_p
     from ..tuning.spec import resolve_run
 
@@ -279,6 +284,7 @@ def tune(
         )
     overrides |= dict(connect_timeout=connect_timeout)
     specs = [resolve_run(cfg, pi, scheduler=scheduler, **overrides) for pi in ps]
+    check_table_disk(specs, out)  # before `out` is created
     out_dir = ensure_writable_dir(out)
     with locked_dir(out_dir, "out", "another 'linterp tune'"):
         _tune_locked(specs, out_dir, (resume, overwrite), jobs, quiet)

@@ -43,6 +43,10 @@ __all__ = [
     "tune_columns",
     "tune_frame",
     "tune_table",
+    "columns_table",
+    "run_metadata",
+    "read_tune_meta",
+    "tune_columns_of",
     "write_table",
     "write_tune",
     "read_tune",
@@ -119,16 +123,17 @@ def tune_frame(result):
 
 def tune_table(result):
     """The results table as a pyarrow Table with the linterp metadata attached."""
-    import pyarrow as pa
+    return columns_table(tune_columns(result), tune_metadata(result))
 
-    cols = tune_columns(result)
-    arrays = {
-        k: pa.array(v.tolist(), type=pa.string()) if k in _STRING_COLUMNS else pa.array(v)
-        for k, v in cols.items()
-    }
-    table = pa.table(arrays)
-    meta = json.dumps(tune_metadata(result), sort_keys=True).encode()
-    return table.replace_schema_metadata({META_KEY: meta})
+
+def columns_table(cols: dict[str, np.ndarray], meta: dict):
+    """A pyarrow Table of results-table columns (:func:`~linterp.tuning.sampling.
+    table_columns`) with ``meta`` as its linterp metadata: the one conversion every
+    results table goes through, whole or one row group at a time."""
+    from .. import _arrow
+
+    blob = json.dumps(meta, sort_keys=True).encode()
+    return _arrow.table(cols, strings=_STRING_COLUMNS, metadata={META_KEY: blob})
 
 
 def created_time() -> str | None:
@@ -147,20 +152,25 @@ def created_time() -> str | None:
 
 def tune_metadata(result) -> dict:
     """The file's provenance; deterministic: the same run gives the same metadata."""
+    return run_metadata(result.spec, result.extra)
+
+
+def run_metadata(spec, extra: dict) -> dict:
+    """The provenance of the run ``spec`` (a RunSpec with its final chunk plan)."""
     meta = {
-        "config": result.config,
-        "seed": result.seed,
-        "p": result.p,
-        "n": result.n,
-        "v_law": result.v_law,
-        "controller": result.controller,
+        "config": spec.config.data,
+        "seed": spec.seed,
+        "p": spec.p,
+        "n": spec.n,
+        "v_law": spec.v_law,
+        "controller": spec.controller,
         "version": __version__,
-        "draws": f"SeedSequence({result.seed}, spawn_key=({result.p},)) -> default_rng",
-        "chunk_size": result.chunk_size,
-        "jobs": result.jobs,
-        "backend": result.backend,
-        "scenario": result.scenario,
-        **result.extra,
+        "draws": f"SeedSequence({spec.seed}, spawn_key=({spec.p},)) -> default_rng",
+        "chunk_size": spec.plan.chunk_size,
+        "jobs": spec.jobs,
+        "backend": spec.backend,
+        "scenario": spec.scenario.name,
+        **extra,
     }
     created = created_time()
     if created is not None:
@@ -198,6 +208,25 @@ def read_tune(path: str | Path, exact_rows: bool = False):
     return df, meta
 
 
+def read_tune_meta(path: str | Path) -> tuple[dict, int, list[str]]:
+    """(metadata dict, number of rows, column names) of a tuning results file, read from
+    its footer alone (no pandas, no column data); the same errors as :func:`read_tune`."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    try:
+        info = pq.ParquetFile(path)
+    except FileNotFoundError:
+        raise LinterpError(f"results file '{path}' does not exist") from None
+    except Exception as exc:  # pyarrow raises several types for a corrupt file
+        raise LinterpError(f"results file '{path}' is not a readable Parquet file: {exc}") from None
+    schema = info.schema_arrow
+    raw = (schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        raise LinterpError(f"results file '{path}' has no linterp metadata")
+    return _tune_metadata(path, raw), info.metadata.num_rows, list(schema.names)
+
+
 # what a tuning file's metadata must hold, with the type of each value
 _META_TYPES = {
     "p": int,
@@ -230,6 +259,11 @@ def _tune_metadata(path: Path, raw: bytes) -> dict:
                 f"got {v!r}"
             )
     return meta
+
+
+def tune_columns_of(meta: dict) -> list[str]:
+    """The columns a tuning table with metadata ``meta`` must have."""
+    return _expected_columns(meta)
 
 
 def _expected_columns(meta: dict) -> list[str]:

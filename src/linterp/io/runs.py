@@ -19,7 +19,7 @@ from ..errors import LinterpError
 from ..tuning.checkpoints import Checkpoint, CheckpointRequest, config_hash
 from ..tuning.sampling import draw_rows
 from ..tuning.spec import RunSpec
-from .results import read_tune, tune_filename
+from .results import read_tune_meta, tune_columns_of, tune_filename
 
 __all__ = ["RunFiles", "completed_table_matches", "plan_run_files"]
 
@@ -57,22 +57,23 @@ def completed_table_matches(path: str | Path, identity: dict) -> bool:
     path = Path(path)
     if not path.exists():
         return False
-    try:
-        table, meta = read_tune(path)
+    try:  # the footer only: no column is read, no pandas imported
+        meta, rows, names = read_tune_meta(path)
     except LinterpError:
         return False
     same = all(meta.get(k) == identity[k] for k in ("seed", "p", "n", "v_law", "controller"))
     return (
         same
         and config_hash(meta.get("config", {})) == config_hash(identity["config"])
-        and len(table) == identity["n"]
+        and rows == identity["n"]
+        and set(tune_columns_of(meta)) <= set(names)
     )
 
 
 def _existing(path: Path) -> str:
     """What an existing results file holds, for the refusal message."""
     try:
-        _, meta = read_tune(path)
+        meta, _, _ = read_tune_meta(path)
     except LinterpError:
         return "not a readable results file"
     return f"n = {meta.get('n')}, seed = {meta.get('seed')}, v_law = {meta.get('v_law')}"

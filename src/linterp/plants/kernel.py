@@ -39,7 +39,7 @@ from linterp.core.engine import SimulationResult, _check_inputs
 from linterp.errors import LinterpError
 from linterp.plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
 
-__all__ = ["available", "unsupported", "simulate", "run_costs", "BLOCK", "EXACT"]
+__all__ = ["available", "cached", "unsupported", "simulate", "run_costs", "warm", "BLOCK", "EXACT"]
 
 BLOCK = 64  # rows per prange block: one numpy arctan2 call covers a block's sample
 _LAW = {"paper": 0, "arc": 1, "lsq": 2}
@@ -341,8 +341,8 @@ def warm() -> float:
     Every controller, plant and mode shares one compiled signature (their differences are
     runtime codes), so one tiny run compiles everything. The first run on a fresh install
     compiles (about 10 s on a 2-core machine) and writes the cache next to the module (or
-    in NUMBA_CACHE_DIR); every later process loads it. ``python -m linterp.kernel`` runs
-    this, e.g. right after ``pip install``.
+    in NUMBA_CACHE_DIR); every later process loads it. ``python -m linterp.plants.kernel``
+    (``make warm``) runs this, e.g. right after ``pip install``.
     """
     import time
 
@@ -354,6 +354,26 @@ def warm() -> float:
     ctrl = LinearInterpolation.from_roots([[0.9, 0.9]], 0.1)
     simulate(ctrl, Pioneer(), line(0.1, 0.3), (0.0, 0.0, 0.0), record=True, threads=1)
     return time.perf_counter() - t0
+
+
+def cached() -> bool | None:
+    """True if the kernel is compiled in this process or numba's on-disk cache holds it
+    for this machine (the next call only loads it), False if the next call compiles it
+    (a fresh install, a changed source, another CPU), None if it cannot tell (no numba,
+    or a numba whose cache is laid out differently)."""
+    mod = _load()
+    if mod is None:
+        return None
+    try:
+        disp = mod.closed_loop
+        if disp.signatures:
+            return True
+        cache = disp._cache
+        index = cache._cache_file._load_index()  # {} when the source changed
+        codegen = disp.targetdescr.target_context.codegen()
+        return any(cache._index_key(key[0], codegen) == key for key in index)
+    except Exception:  # numba internals: never let a probe break a run
+        return None
 
 
 if __name__ == "__main__":  # pragma: no cover - a command

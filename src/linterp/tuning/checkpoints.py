@@ -28,12 +28,21 @@ from typing import Any
 
 import numpy as np
 
+from .. import _arrow
 from .._files import atomic_path
 from ..errors import LinterpError, WriteFailed
 from .backends import map_chunks
 from .plan import ChunkPlan
 
-__all__ = ["FORMAT", "MANIFEST", "Checkpoint", "CheckpointRequest", "config_hash", "run_planned"]
+__all__ = [
+    "FORMAT",
+    "MANIFEST",
+    "Checkpoint",
+    "CheckpointRequest",
+    "Collect",
+    "config_hash",
+    "run_planned",
+]
 
 FORMAT = "linterp-tune-checkpoint/1"
 MANIFEST = "manifest.json"
@@ -59,7 +68,7 @@ def content_hash(table) -> str:
     h = hashlib.sha256()
     for name in table.column_names:
         col = table.column(name)
-        values = np.ascontiguousarray(col.to_numpy())
+        values = np.ascontiguousarray(_arrow.to_numpy(col))
         h.update(f"{name}:{col.type}:{values.size};".encode())
         h.update(values.tobytes())
     return h.hexdigest()
@@ -206,12 +215,10 @@ class Checkpoint:
         self, index: int, expected_roots: np.ndarray | None = None, columns: list[str] | None = None
     ) -> str | None:
         """None if part ``index`` is a whole, matching chunk of this run, else the reason."""
-        import pyarrow.parquet as pq
-
         path = self.part_path(index)
         lo, hi = self.plan.bounds(index)
         try:
-            tab = pq.read_table(path)
+            tab = _arrow.read_parquet(path)
         except Exception as exc:  # truncated or foreign file: recompute it
             return f"unreadable ({type(exc).__name__})"
         try:
@@ -227,14 +234,14 @@ class Checkpoint:
         if meta.get("sha256") != content_hash(tab):
             return "content checksum differs (altered or damaged)"
         if "sim" not in tab.column_names or not np.array_equal(
-            tab.column("sim").to_numpy(), np.arange(lo, hi)
+            _arrow.to_numpy(tab.column("sim")), np.arange(lo, hi)
         ):
             return f"sim indices are not {lo}..{hi - 1}"
         if expected_roots is not None:
             cols = columns or [f"r{j + 1}" for j in range(np.shape(expected_roots)[1])]
             if not all(c in tab.column_names for c in cols):
                 return "root columns missing"
-            got = np.column_stack([tab.column(c).to_numpy() for c in cols])
+            got = np.column_stack([_arrow.to_numpy(tab.column(c)) for c in cols])
             want = expected_roots(lo, hi) if callable(expected_roots) else expected_roots[lo:hi]
             if not np.array_equal(got, want):
                 return "roots differ from the seed's"
@@ -263,10 +270,8 @@ class Checkpoint:
 
     def read_part(self, index: int, skip: list[str]) -> dict[str, np.ndarray]:
         """A verified part's chunk columns (everything but ``skip``), in stored order."""
-        import pyarrow.parquet as pq
-
-        tab = pq.read_table(self.part_path(index))
-        return {c: tab.column(c).to_numpy() for c in tab.column_names if c not in skip}
+        tab = _arrow.read_parquet(self.part_path(index))
+        return {c: _arrow.to_numpy(tab.column(c)) for c in tab.column_names if c not in skip}
 
 
 def _reopen(path: Path, new: dict, chunk_size_explicit: bool) -> dict:
@@ -297,6 +302,64 @@ class CheckpointRequest:
     resume: bool = False
 
 
+class Collect:
+    """The default sink of :func:`run_planned`: keeps every chunk's columns, in sim order."""
+
+    def __init__(self):
+        self.parts: list[dict[str, np.ndarray]] = []
+        self.plan: ChunkPlan | None = None
+
+    def start(self, plan: ChunkPlan) -> None:
+        self.plan = plan
+
+    def add(self, index: int, part: dict[str, np.ndarray]) -> None:
+        self.parts.append(part)
+
+
+class _InOrder:
+    """Hands chunks to a sink in sim order, whatever order they finish in.
+
+    A chunk that arrives before its turn waits here; with a checkpoint it waits on disk
+    only (its part file is re-read when its turn comes), so the parent holds the columns
+    of one chunk at a time, whatever n is. Verified parts of a resumed run are read the
+    same way, one at a time, when their turn comes.
+    """
+
+    def __init__(self, sink, ck: Checkpoint | None):
+        self.sink, self.ck = sink, ck
+        self.next = 0
+        self.waiting: dict[int, dict | None] = {}  # None: read it from its part file
+
+    def add(self, index: int, part: dict | None) -> None:
+        keep = part if self.ck is None or index == self.next else None
+        self.waiting[index] = keep
+        while self.next in self.waiting:
+            part = self.waiting.pop(self.next)
+            if part is None:
+                part = self.ck.read_part(self.next, skip=["sim"])
+            self.sink.add(self.next, part)
+            self.next += 1
+
+
+def _open(spec, expected, checkpoint: CheckpointRequest | None):
+    """(checkpoint or None, the run's plan, the verified chunks a resume keeps)."""
+    if checkpoint is None:
+        return None, spec.plan, []
+    ck = Checkpoint.open(
+        checkpoint.directory,
+        spec.identity(),
+        spec.plan,
+        resume=checkpoint.resume,
+        chunk_size_explicit=spec.chunk_size_explicit,
+    )
+    # Import the writer now: a first part write that stalls on imports would let
+    # finished chunks pile up unwritten, all lost to a Ctrl-C or a kill.
+    import pyarrow.parquet  # noqa: F401
+
+    done, _ = ck.scan(expected, spec.draw_columns)
+    return ck, ck.plan, done  # a resume keeps the interrupted run's chunks
+
+
 def run_planned(
     fn: Callable,
     spec,
@@ -304,6 +367,7 @@ def run_planned(
     *,
     checkpoint: CheckpointRequest | None = None,
     progress: Callable[[int], None] | None = None,
+    sink=None,
 ) -> tuple[list[dict[str, np.ndarray]], ChunkPlan]:
     """The chunk outputs of ``fn(spec, lo, hi)`` in sim order, and the plan.
 
@@ -311,68 +375,63 @@ def run_planned(
     it draws its own rows and returns the draw columns first. ``expected(lo, hi)`` gives
     the draws of sims ``[lo, hi)``, against which a resumed part's roots are verified.
 
-    The plan is the spec's, or on resume the interrupted run's. With a checkpoint every finished chunk is written as a part file the moment it
-    arrives, so an interruption at any moment keeps every chunk it had received; on
-    resume, verified parts are reused and only the missing chunks are dispatched.
-    ``progress(k)`` gets the number of simulations done so far.
-    """
-    plan, columns = spec.plan, spec.draw_columns
-    ck, done = None, {}
-    if checkpoint is not None:
-        ck = Checkpoint.open(
-            checkpoint.directory,
-            spec.identity(),
-            plan,
-            resume=checkpoint.resume,
-            chunk_size_explicit=spec.chunk_size_explicit,
-        )
-        plan = ck.plan  # a resume keeps the interrupted run's chunks
-        # Import the writer now: a first part write that stalls on imports would let
-        # finished chunks pile up unwritten, all lost to a Ctrl-C or a kill.
-        import pyarrow.parquet  # noqa: F401
+    The plan is the spec's, or on resume the interrupted run's. With a checkpoint every
+    finished chunk is written as a part file the moment it arrives, so an interruption at
+    any moment keeps every chunk it had received; on resume, verified parts are reused and
+    only the missing chunks are dispatched. ``progress(k)`` gets the number of simulations
+    done so far.
 
-        ok, _ = ck.scan(expected, columns)
-        done = {i: ck.read_part(i, skip=["sim"]) for i in ok}
-    count = sum(len(part["cost"]) for part in done.values())
-    if progress and count:
-        progress(count)
-    todo = []
-    for i in range(plan.n_chunks):
-        if i not in done:
-            lo, hi = plan.bounds(i)
-            todo.append((i, f"sims {lo}..{hi - 1}", (spec, lo, hi)))
-    chunks = map_chunks(
-        fn,
-        todo,
-        backend=spec.backend,
-        jobs=spec.jobs,
-        scheduler=spec.scheduler,
-        timeout=getattr(spec, "connect_timeout", 10.0),
-    )
+    ``sink`` (an object with ``start(plan)`` and ``add(index, part)``) receives the
+    chunks instead, in sim order, each once, as soon as its turn comes; nothing is kept
+    and the list returned is empty. The default, :class:`Collect`, keeps them all.
+    """
+    ck, plan, done = _open(spec, expected, checkpoint)
+    out = Collect() if sink is None else sink
     try:
-        _collect(chunks, plan, ck, done, count, progress)
+        out.start(plan)
+        ordered = _InOrder(out, ck)
+        count = sum(plan.bounds(i)[1] - plan.bounds(i)[0] for i in done)
+        if progress and count:
+            progress(count)
+        for i in done:  # read one at a time, when its turn comes
+            ordered.add(i, None)
+        kept = set(done)
+        todo = [
+            (i, f"sims {lo}..{hi - 1}", (spec, lo, hi))
+            for i, (lo, hi) in enumerate(plan)
+            if i not in kept
+        ]
+        chunks = map_chunks(
+            fn,
+            todo,
+            backend=spec.backend,
+            jobs=spec.jobs,
+            scheduler=spec.scheduler,
+            timeout=getattr(spec, "connect_timeout", 10.0),
+        )
+        _collect(chunks, plan, ck, ordered, count, progress)
     except BaseException:
         if ck is not None:  # failed before its first part (no cluster, disk full): no trace
             ck.discard_if_empty()
         raise
-    return [done[i] for i in range(plan.n_chunks)], plan
+    if ordered.next != plan.n_chunks:  # pragma: no cover - every chunk is dispatched once
+        raise LinterpError(f"{plan.n_chunks - ordered.next} chunks never arrived")
+    return (out.parts if sink is None else []), plan
 
 
-def _collect(chunks, plan, ck, done: dict, count: int, progress) -> None:
-    """Take each finished chunk as it arrives: check it, write its part, count it."""
+def _collect(chunks, plan, ck, ordered: _InOrder, count: int, progress) -> None:
+    """Take each finished chunk as it arrives: check it, write its part, pass it on."""
     for i, part in chunks:
         lo, hi = plan.bounds(i)
         if len(part["cost"]) != hi - lo:  # never let a short chunk through
             raise LinterpError(f"chunk {i} (sims {lo}..{hi - 1}) returned {len(part['cost'])} rows")
         if ck is not None:
             ck.write_part(i, _part_table(lo, hi, part))
-        done[i] = part
+        ordered.add(i, part)
         count += hi - lo
         if progress:
             progress(count)
 
 
 def _part_table(lo, hi, part):
-    import pyarrow as pa
-
-    return pa.table({"sim": np.arange(lo, hi, dtype=np.int64), **part})
+    return _arrow.table({"sim": np.arange(lo, hi, dtype=np.int64), **part})

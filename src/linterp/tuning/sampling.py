@@ -22,19 +22,23 @@ import numpy as np
 
 from ..core.cost import METRICS
 from ..errors import LinterpError
-from .checkpoints import CheckpointRequest, run_planned
-from .plan import MAX_DEFAULT_CHUNK
+from .checkpoints import CheckpointRequest, Collect, run_planned
+from .plan import MAX_DEFAULT_CHUNK, check_table_memory
 from .spec import MAX_P, RunSpec, resolve_run
+from .summary import RunningSummary, TuneSummary
 
 __all__ = [
     "DRAW_BLOCK",
     "TuneResult",
+    "compiles_kernel",
     "draw",
     "draw_rows",
     "parse_p",
     "run_chunk",
     "run_rows",
     "run_tune",
+    "run_tune_chunks",
+    "table_columns",
     "seed_sequence",
     "tune",
 ]
@@ -140,6 +144,16 @@ def _kernel_threads(spec: RunSpec, draws: np.ndarray) -> int | None:
     return spec.jobs if kernel.unsupported(ctrl, scen.run_plant(), scen.reference) is None else None
 
 
+def compiles_kernel(spec: RunSpec) -> bool:
+    """True if running ``spec`` here will first compile the numba kernel (it is neither
+    compiled in this process nor in numba's on-disk cache): a one-time cost of 10–20 s."""
+    if _kernel_threads(spec, draw_rows(spec, 0, 1)) is None:
+        return False
+    from ..plants import kernel
+
+    return kernel.cached() is False
+
+
 @dataclass
 class TuneResult:
     """One tuning run for one p: the spec, its draws, and the gains and metrics per run."""
@@ -184,20 +198,15 @@ class TuneResult:
         """The results table column by column, as the Parquet file holds it: sim, the
         draws, the gains, the metrics, status, diverged_at, and the run's identity (p,
         v_law, controller, scenario) on every row, so concatenated tables stay meaningful."""
-        cols: dict[str, np.ndarray] = {"sim": np.arange(self.n, dtype=np.int64)}
-        for j, name in enumerate(self.draw_columns):
-            cols[name] = self.draws[:, j]
-        for name in self.param_columns:
-            cols[name] = self.columns[name]
-        for m in METRICS:
-            cols[m] = self.columns[m]
-        div = self.columns["diverged_at"].astype(np.int64)
-        cols["status"] = np.where(div >= 0, "diverged", "ok")
-        cols["diverged_at"] = div
-        cols["p"] = np.full(self.n, self.p, dtype=np.int64)
-        for name in ("v_law", "controller", "scenario"):
-            cols[name] = np.full(self.n, str(getattr(self, name)), dtype=object)
-        return cols
+        part = {name: self.draws[:, j] for j, name in enumerate(self.draw_columns)}
+        return table_columns(self.spec, 0, part | self.columns)
+
+    def summary(self) -> TuneSummary:
+        """Best run, median cost and divergences (:class:`~linterp.tuning.summary.TuneSummary`)."""
+        stats = RunningSummary(self.spec.draw_columns)
+        part = {name: self.draws[:, j] for j, name in enumerate(self.draw_columns)}
+        stats.add(0, part | self.columns)
+        return stats.finish(self.spec, self.extra, self.wall_time, float(np.median(self.cost)))
 
     def to_pandas(self):
         """The results table as a pandas DataFrame (the columns of the Parquet file)."""
@@ -215,6 +224,76 @@ class TuneResult:
         )
 
 
+def table_columns(spec: RunSpec, lo: int, part: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The results-table columns of sims ``[lo, lo + rows)`` from a chunk's output ``part``
+    (:func:`run_rows`: draws, gains, metrics, diverged_at), in the file's column order."""
+    rows = len(part["cost"])
+    skip = set(spec.draw_columns) | set(METRICS) | {"diverged_at"}
+    cols: dict[str, np.ndarray] = {"sim": np.arange(lo, lo + rows, dtype=np.int64)}
+    for name in spec.draw_columns:
+        cols[name] = part[name]
+    for name in (c for c in part if c not in skip):
+        cols[name] = part[name]
+    for m in METRICS:
+        cols[m] = part[m]
+    div = np.asarray(part["diverged_at"]).astype(np.int64)
+    cols["status"] = np.where(div >= 0, "diverged", "ok")
+    cols["diverged_at"] = div
+    cols["p"] = np.full(rows, spec.p, dtype=np.int64)
+    identity = {"v_law": spec.v_law, "controller": spec.controller, "scenario": spec.scenario.name}
+    for name, value in identity.items():
+        cols[name] = np.full(rows, str(value), dtype=object)
+    return cols
+
+
+def _dispatch(spec: RunSpec) -> tuple[Callable, RunSpec, dict]:
+    """(chunk function, the spec to dispatch with, extra metadata): a local run that the
+    compiled kernel covers runs in this process on ``jobs`` numba threads."""
+    threads = _kernel_threads(spec, draw_rows(spec, 0, 1))
+    if threads is None:
+        return run_rows, spec, {}
+    fn = functools.partial(run_rows, threads=threads)
+    return fn, replace(spec, backend="sequential"), {"kernel_threads": threads}
+
+
+class _Started:
+    """Adapts a sink of :func:`run_tune_chunks` to :func:`run_planned`'s: ``start(plan)``
+    becomes ``start(spec with that plan, extra)``."""
+
+    def __init__(self, sink, spec: RunSpec, extra: dict):
+        self.sink, self.spec, self.extra = sink, spec, extra
+
+    def start(self, plan) -> None:
+        self.spec = replace(self.spec, plan=plan)
+        self.sink.start(self.spec, self.extra)
+
+    def add(self, index: int, part: dict) -> None:
+        self.sink.add(index, part)
+
+
+def run_tune_chunks(
+    spec: RunSpec,
+    sink,
+    *,
+    progress: Callable[[int], None] | None = None,
+    checkpoint: CheckpointRequest | None = None,
+) -> tuple[RunSpec, dict, float]:
+    """Run a resolved spec and hand each chunk's columns to ``sink``, in sim order.
+
+    ``sink.start(spec, extra)`` is called once, with the spec carrying the run's final
+    chunk plan (a resume keeps the interrupted run's) and the extra metadata; then
+    ``sink.add(index, part)`` for chunk 0, 1, … with the output of :func:`run_rows`.
+    Nothing else keeps the chunks, so memory stays that of a chunk whatever n is (this is
+    what ``linterp tune`` writes its table with). Returns (spec, extra, wall time in s).
+    """
+    t0 = time.perf_counter()
+    expected = functools.partial(draw_rows, spec)  # the rows a resumed part must hold
+    fn, dispatch, extra = _dispatch(spec)
+    started = _Started(sink, spec, extra)
+    run_planned(fn, dispatch, expected, checkpoint=checkpoint, progress=progress, sink=started)
+    return started.spec, extra, time.perf_counter() - t0
+
+
 def run_tune(
     spec: RunSpec,
     *,
@@ -225,25 +304,32 @@ def run_tune(
 
     ``checkpoint`` writes every finished chunk to a part file and, with ``resume``,
     reuses the verified parts of an interrupted run (the table is the same bit for bit).
-    ``progress(k)`` is called with the number of simulations finished.
+    ``progress(k)`` is called with the number of simulations finished. The whole table
+    is held in memory (a run whose table cannot fit is refused before any work);
+    :func:`run_tune_chunks` streams the chunks instead.
     """
-    t0 = time.perf_counter()
-    expected = functools.partial(draw_rows, spec)  # the rows a resumed part must hold
-    fn, dispatch, extra = run_rows, spec, {}
-    threads = _kernel_threads(spec, draw_rows(spec, 0, 1))
-    if threads is not None:
-        fn, dispatch = (
-            functools.partial(run_rows, threads=threads),
-            replace(spec, backend="sequential"),
-        )
-        extra = {"kernel_threads": threads}
-    parts, plan = run_planned(fn, dispatch, expected, checkpoint=checkpoint, progress=progress)
+    check_table_memory(spec.n, 2 * len(spec.draw_columns) + 6)
+    sink = Collect()
+    spec, extra, wall = run_tune_chunks(spec, _Keep(sink), progress=progress, checkpoint=checkpoint)
+    parts = sink.parts
     columns = {}
     for k in list(parts[0]):  # one column at a time, each freed from the parts at once
         columns[k] = np.concatenate([q.pop(k) for q in parts])
     draws = np.column_stack([columns.pop(c) for c in spec.draw_columns])
-    wall = time.perf_counter() - t0
-    return TuneResult(replace(spec, plan=plan), draws, columns, wall, extra=extra)
+    return TuneResult(spec, draws, columns, wall, extra=extra)
+
+
+class _Keep:
+    """A :func:`run_tune_chunks` sink that keeps every chunk (in a :class:`Collect`)."""
+
+    def __init__(self, collect: Collect):
+        self.collect = collect
+
+    def start(self, spec: RunSpec, extra: dict) -> None:
+        self.collect.start(spec.plan)
+
+    def add(self, index: int, part: dict) -> None:
+        self.collect.add(index, part)
 
 
 def tune(

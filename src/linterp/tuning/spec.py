@@ -18,13 +18,14 @@ from ..errors import LinterpError, bad_value
 from ..scenario.config import Config
 from ..scenario.scenario import Scenario
 from .backends import CONNECT_TIMEOUT_S, check_backend, local_workers
-from .plan import ChunkPlan, check_count, check_table_memory, default_chunk_size
+from .plan import ChunkPlan, check_count, default_chunk_size
 
 __all__ = ["MAX_N", "MAX_P", "RunSpec", "resolve_run"]
 
 MAX_P = 20  # integrators; the triangular gain system stays well conditioned far beyond
-# simulations per p: the bound is the memory of the results table, checked against the
-# machine (check_table_memory); this only keeps the numbers sane
+# simulations per p: the real bound is where the table goes, checked against the machine
+# (in memory: run_tune's check_table_memory; on disk: io.stream.check_table_disk, for
+# `linterp tune`); this only keeps the numbers sane
 MAX_N = 10**12
 
 
@@ -128,7 +129,6 @@ def resolve_run(
     jobs = local_workers(backend, jobs)  # one worker per core at most
     if not (isinstance(connect_timeout, int | float) and 0 < connect_timeout <= 3600):
         raise bad_value("connect_timeout", "a number of seconds in (0, 3600]", connect_timeout)
-    check_table_memory(n, 2 * len(fam.draw_columns(p)) + 6)  # a table that cannot fit: now
     explicit = chunk_size if chunk_size is not None else cfg.get("tuning.chunk_size")
     size = default_chunk_size(n, jobs) if explicit is None else check_count("chunk_size", explicit)
     return RunSpec(
