@@ -9,10 +9,16 @@ CONFIG  ?= configs/table1.toml
 # src on the path too, so the targets also work from a checkout without installing
 LINTERP  = PYTHONPATH=src $(PYTHON) -m linterp
 
-.PHONY: install test table1 atrest bench lint format clean
+.PHONY: install warm test table1 atrest bench lint format clean
 
 install:
 	$(PYTHON) -m pip install -e '.[dev,all]'
+	$(MAKE) warm PYTHON=$(PYTHON)
+
+# Compile the numba kernel once into numba's on-disk cache (10-20 s; a no-op when it is
+# warm). Without it the first `linterp tune` compiles it and says so in one stderr line.
+warm:
+	PYTHONPATH=src $(PYTHON) -m linterp.plants.kernel
 
 test:
 	$(PYTHON) -m pytest -q

@@ -153,6 +153,8 @@ def test_the_disk_check_refuses_what_cannot_fit_with_its_size():
     with pytest.raises(Exception, match=r"n = 1000000000 needs about 160 GB of disk"):
         stream.check_table_disk([spec], "out", free=10**10)
     assert stream.check_table_disk([spec], "out", free=10**12) == 160 * 10**9
+    # a small run meets a full disk at once, with the resume command: not refused here
+    assert stream.check_table_disk([_spec(p=0, n=1000)], "out", free=0) == 160_000
 
 
 def _run(code: str, **env) -> subprocess.CompletedProcess:
@@ -208,5 +210,7 @@ def test_peak_memory_does_not_grow_with_n(tmp_path):
     # 180 000 extra rows here); the streamed one a row group, the same for both n.
     small, large = _peak_rss_mb(tmp_path, 20_000), _peak_rss_mb(tmp_path, 200_000)
     assert large - small < 25, (small, large)
-    meta = json.loads(pq.read_schema(tmp_path / "200000" / "tune_li_lsq_p0.parquet").metadata[b"linterp"])
+    meta = json.loads(
+        pq.read_schema(tmp_path / "200000" / "tune_li_lsq_p0.parquet").metadata[b"linterp"]
+    )
     assert meta["n"] == 200_000

@@ -31,9 +31,7 @@ def test_median_equals_numpy_bit_for_bit(n, limit):
 
 
 @given(
-    st.lists(
-        st.floats(allow_nan=False, allow_infinity=True, width=64), min_size=1, max_size=300
-    ),
+    st.lists(st.floats(allow_nan=False, allow_infinity=True, width=64), min_size=1, max_size=300),
     st.integers(1, 50),
 )
 @settings(max_examples=150, deadline=None)

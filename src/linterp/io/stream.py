@@ -155,11 +155,27 @@ def table_bytes(spec) -> int:
     return spec.n * numeric * 8
 
 
+def _size(nbytes: int) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{nbytes / 1e6:.3g} MB"
+
+
+# Below this a run is not refused up front: if it meets a full disk it fails within
+# seconds, in one line that names the file and gives the resume command.
+_CHECKED_FROM = 64 * 2**20
+
+
 def check_table_disk(specs, out: str | Path, free: int | None = None) -> int:
     """Refuse, before anything is created, runs whose tables and checkpoint parts cannot
     fit on the disk of ``out`` (or of its nearest existing parent). Every p's table
-    stays; one p's parts (about its table again) exist at a time. Returns the estimate."""
+    stays; one p's parts (about its table again) exist at a time. Runs needing less than
+    64 MB are not checked (a full disk fails them at once, with the resume command).
+    Returns the estimate."""
     need = sum(table_bytes(s) for s in specs) + max(table_bytes(s) for s in specs)
+    if need < _CHECKED_FROM:
+        return need
     if free is None:
         where = Path(os.path.abspath(out))
         while not os.path.exists(where) and where != where.parent:  # False on any error
@@ -171,8 +187,8 @@ def check_table_disk(specs, out: str | Path, free: int | None = None) -> int:
     if need > free:
         n = max(s.n for s in specs)
         raise LinterpError(
-            f"n = {n} needs about {need / 1e9:.3g} GB of disk for its results table and "
-            f"checkpoint parts; {free / 1e9:.3g} GB are free for out '{out}'. Lower n, or "
+            f"n = {n} needs about {_size(need)} of disk for its results table and "
+            f"checkpoint parts; {_size(free)} are free for out '{out}'. Lower n, or "
             "choose another `out`",
             param="n",
         )

@@ -377,6 +377,9 @@ def cached() -> bool | None:
 
 
 if __name__ == "__main__":  # pragma: no cover - a command
+    if not available():
+        print("linterp kernel: numba is not installed (or disabled); nothing to compile")
+        raise SystemExit(0)
     seconds = warm()
     cache = getattr(_load().closed_loop, "_cache", None)
     where = getattr(cache, "_cache_path", "?")
