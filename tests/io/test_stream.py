@@ -22,7 +22,7 @@ from linterp.tuning.spec import resolve_run
 
 
 def _spec(p=1, n=40, chunk_size=6, **over):
-    return resolve_run(small_config(), p, n=n, chunk_size=chunk_size, jobs=1, **over)
+    return resolve_run(small_config(), p, n=n, chunk_size=chunk_size, **{"jobs": 1, **over})
 
 
 @pytest.mark.parametrize("row_group", [7, 12, 1 << 14])
@@ -31,7 +31,9 @@ def test_streamed_table_equals_the_in_memory_one_column_for_column(
     tmp_path, monkeypatch, row_group, backend
 ):
     monkeypatch.setattr(stream, "ROW_GROUP", row_group)
-    spec = _spec(backend=backend)
+    if backend == "threads":  # the numpy path on 2 threads: chunks finish out of order
+        monkeypatch.setenv("LINTERP_KERNEL", "0")
+    spec = _spec(backend=backend, jobs=2 if backend == "threads" else 1)
     res = run_tune(spec)
     ck = CheckpointRequest(tmp_path / "ck")
     path, summary = stream.stream_tune(spec, tmp_path, checkpoint=ck)
