@@ -49,8 +49,9 @@ def available_memory() -> int | None:
     return None
 
 
-# A run's table is assembled in memory before it is written: its columns (8 bytes a value),
-# the arrow table written from them, and the status strings — about three copies.
+# The library's run_tune assembles the table in memory: its columns (8 bytes a value), the
+# arrow table written from them, and the status strings — about three copies. (`linterp
+# tune` streams it to disk instead: linterp.io.stream, checked by check_table_disk.)
 _TABLE_COPIES = 3
 
 
