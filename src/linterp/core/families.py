@@ -23,9 +23,17 @@ import numpy as np
 from ..errors import LinterpError
 from .baselines import VFO, Kanayama
 from .controllers import LinearInterpolation
-from .gains import roots_from_uniform
+from .gains import gains_from_pair, roots_from_uniform
 
-__all__ = ["ControllerFamily", "FAMILIES", "LI", "VFO_FAMILY", "KANAYAMA", "family"]
+__all__ = [
+    "ControllerFamily",
+    "FAMILIES",
+    "LI",
+    "LI_PAIR",
+    "VFO_FAMILY",
+    "KANAYAMA",
+    "family",
+]
 
 Range = tuple[float, float]
 
@@ -125,6 +133,44 @@ LI = ControllerFamily(
     sample=_li_sample,
     build=_li_build,
     ranges={"roots": (0.88, 0.99)},
+)
+
+
+def _pair_columns(p: int) -> list[str]:
+    if p < 1:
+        raise LinterpError(
+            f"a complex-conjugate root pair (`complex_pair`) needs `p` >= 1; got {p}", param="p"
+        )
+    return [*(f"r{i + 1}" for i in range(p - 1)), "rho", "phi"]
+
+
+def _pair_sample(rng: np.random.Generator, n: int, p: int, ranges: Mapping[str, Range]):
+    lo, hi = ranges["roots"]
+    return np.concatenate(
+        [roots_from_uniform(rng, n, p - 1, lo, hi) if p > 1 else np.empty((n, 0)),
+         rng.uniform(lo, hi, size=(n, 1)), rng.uniform(0.0, np.pi, size=(n, 1))], axis=1,
+    )  # fmt: skip
+
+
+def _pair_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    k, K = gains_from_pair(draws[:, : p - 1], draws[:, p - 1], draws[:, p], Ts)
+    return LinearInterpolation(
+        k=k, K=K, Ts=Ts, v_law=options.get("v_law", "lsq"),
+        theta_ref0=options.get("theta_ref0", "state"),
+    )  # fmt: skip
+
+
+# Not in FAMILIES: the same controller as LI (name "li", same gains and files), with
+# p − 1 real roots and one complex-conjugate pair ρe^{±iφ}, ρ in the roots' range and
+# φ ∈ (0, π). The paper samples real roots only (Sec. 4.1); eq. (22) asks only |r_i| < 1.
+LI_PAIR = ControllerFamily(
+    name="li",
+    description="linear-interpolation controller, p − 1 real roots and a complex pair ρe^{±iφ}",
+    draw_columns=_pair_columns,
+    sample=_pair_sample,
+    build=_pair_build,
+    ranges={"roots": (0.88, 0.99)},
+    stream=3,
 )
 
 # Ts = 0.1 s bounds the useful gains: k_p·Ts and K_x·Ts stay ≤ 0.5 so the sampled loop

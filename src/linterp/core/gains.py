@@ -14,7 +14,12 @@ import numpy as np
 
 from ..errors import LinterpError
 
-__all__ = ["gains_from_roots", "characteristic_polynomial", "roots_from_uniform"]
+__all__ = [
+    "gains_from_roots",
+    "gains_from_pair",
+    "characteristic_polynomial",
+    "roots_from_uniform",
+]
 
 
 def _poly_from_roots(roots: np.ndarray) -> np.ndarray:
@@ -92,25 +97,59 @@ def gains_from_roots(roots, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     arr = _validate_roots(roots)
     single = arr.ndim == 1
     r = np.atleast_2d(arr)
-    batch, m = r.shape
-    p = m - 1
-    k = np.prod(r, axis=1)
-    if p == 0:
-        K = np.zeros((batch, 0))
-    else:
-        target = _poly_from_roots(r)  # (batch, p+2), highest power first
-        # (z - k)(z - 1)^p, highest first
-        base = np.polynomial.polynomial.polypow([-1.0, 1.0], p)[::-1]  # (z-1)^p high first
-        zk = np.zeros((batch, p + 2))
-        zk[:, :-1] += base
-        zk[:, 1:] -= k[:, None] * base
-        q = target - zk  # leading coefficient and constant term are zero
-        rhs = q[:, 1:-1]  # coefficients of z^p .. z^1 -> divided by z: degree p-1 .. 0
-        c = np.linalg.solve(_basis_matrix(p), rhs.T).T  # c_j = K_j Ts^j
-        K = c / Ts ** np.arange(1, p + 1)
+    k, K = _gains_from_polynomial(_poly_from_roots(r), np.prod(r, axis=1), Ts)
     if single:
         return k[0], K[0]
     return k, K
+
+
+def _gains_from_polynomial(target: np.ndarray, k: np.ndarray, Ts: float):
+    """(k, K) whose P(z) is ``target`` (batch, p+2), highest power first, with k = Π r_i."""
+    batch, p = target.shape[0], target.shape[1] - 2
+    if p == 0:
+        return k, np.zeros((batch, 0))
+    # (z - k)(z - 1)^p, highest first
+    base = np.polynomial.polynomial.polypow([-1.0, 1.0], p)[::-1]  # (z-1)^p high first
+    zk = np.zeros((batch, p + 2))
+    zk[:, :-1] += base
+    zk[:, 1:] -= k[:, None] * base
+    q = target - zk  # leading coefficient and constant term are zero
+    rhs = q[:, 1:-1]  # coefficients of z^p .. z^1 -> divided by z: degree p-1 .. 0
+    c = np.linalg.solve(_basis_matrix(p), rhs.T).T  # c_j = K_j Ts^j
+    return k, c / Ts ** np.arange(1, p + 1)
+
+
+def gains_from_pair(roots, rho, phi, Ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Gains whose error polynomial has real roots ``roots`` and the complex-conjugate
+    pair ρ·e^{±iφ}: P(z) = Π(z − r_i)·(z² − 2ρ cos φ·z + ρ²).
+
+    The gain maps of eqs. (26)–(27) are symmetric polynomials of the roots, so a
+    conjugate pair gives real gains; for p = 1 they read k = ρ², K_1 = (1 − 2ρ cos φ +
+    ρ²)/Ts. The pair lies inside the unit circle for 0 < ρ < 1 (eq. 22's stability
+    condition); φ ∈ (0, π) is its angle (φ → 0 is the double real root ρ).
+
+    Parameters
+    ----------
+    roots : (batch, p−1) real roots in (0, 1) (width 0 for p = 1).
+    rho, phi : (batch,) modulus in (0, 1) and angle in (0, π) of the pair.
+    Ts : sampling period, s.
+
+    Returns (k (batch,), K (batch, p)) as :func:`gains_from_roots`.
+    """
+    check_Ts(Ts)
+    rho = np.atleast_1d(np.asarray(rho, dtype=float))
+    phi = np.atleast_1d(np.asarray(phi, dtype=float))
+    r = np.asarray(roots, dtype=float).reshape(rho.size, -1)
+    if r.size:
+        _validate_roots(r)
+    if not (np.isfinite(rho).all() and ((rho > 0) & (rho < 1)).all()):
+        raise LinterpError(f"rho must be in the open interval (0, 1); got {rho!r}", param="rho")
+    if not (np.isfinite(phi).all() and ((phi > 0) & (phi < np.pi)).all()):
+        raise LinterpError(f"phi must be in the open interval (0, pi); got {phi!r}", param="phi")
+    real = _poly_from_roots(r)  # (batch, p)
+    pair = np.stack([np.ones_like(rho), -2.0 * rho * np.cos(phi), rho * rho], axis=1)
+    target = np.stack([np.convolve(a, b) for a, b in zip(real, pair, strict=True)])
+    return _gains_from_polynomial(target, np.prod(r, axis=1) * rho * rho, Ts)
 
 
 def characteristic_polynomial(k, K, Ts: float) -> np.ndarray:
