@@ -322,15 +322,21 @@ class RobustResult:
 
         return pd.DataFrame(self.columns)
 
+    def feasible(self, cost: str = "reach", max_saturated_share: float | None = None):
+        """Per candidate: a finite cost on every scenario and, with the bound, a mean
+        saturated share of at most ``max_saturated_share``."""
+        ok = np.isfinite(self.matrix(cost_column(cost))).all(axis=1)
+        if max_saturated_share is not None:
+            ok &= self.matrix("saturated_share").mean(axis=1) <= max_saturated_share
+        return ok
+
     def aggregates(self, cost: str = "reach", max_saturated_share: float | None = None):
         """Per-candidate table: gains, feasibility, mean/median/q95/cvar0.9/max, saturation."""
         import pandas as pd
 
         C = self.matrix(cost_column(cost))
         share = self.matrix("saturated_share")
-        feasible = np.isfinite(C).all(axis=1)
-        if max_saturated_share is not None:
-            feasible &= share.mean(axis=1) <= max_saturated_share
+        feasible = self.feasible(cost, max_saturated_share)
         df = pd.DataFrame({"sim": np.arange(self.n)})
         for j, c in enumerate(self.draw_columns):
             df[c] = self.draws[:, j]

@@ -1,0 +1,133 @@
+"""A search method (:mod:`linterp.tuning.optimize`) run on the tuning's own evaluations.
+
+:func:`search_single` evaluates candidates on the run's scenario (the Table 1 run), as
+``linterp tune`` does; :func:`search_set` on S scenarios of a scenario set with a robust
+objective, as ``linterp tune --scenario-set`` does. Both return the run's usual result
+(a :class:`~linterp.tuning.sampling.TuneResult` or a
+:class:`~linterp.tuning.robust.RobustResult`, with one row per candidate, in the order
+evaluated) and the search's :class:`~linterp.tuning.optimize.Trace`, from which
+:func:`history_columns` makes the history table every method writes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .optimize import Trace, method_seed, optimise, search_space
+from .plan import ChunkPlan
+from .robust import (
+    RobustResult,
+    cost_column,
+    evaluate,
+    parse_objective,
+    robust_objective,
+)
+from .sampling import TuneResult, _kernel_threads, draw_rows, run_chunk
+from .spec import RunSpec
+
+__all__ = ["search_single", "search_set", "history_columns", "SetEvaluator", "concat_robust"]
+
+
+def _sized(spec: RunSpec, budget: int) -> RunSpec:
+    return dataclasses.replace(spec, n=budget, plan=ChunkPlan(budget, max(budget, 1)))
+
+
+def search_single(
+    spec: RunSpec, method: str, budget: int, population: int | None = None
+) -> tuple[TuneResult, Trace]:
+    """``budget`` candidates of ``method`` on the run's scenario; cost C^Φ (eq. 25)."""
+    t0 = time.perf_counter()
+    spec = _sized(spec, budget)
+    threads = _kernel_threads(spec, draw_rows(spec, 0, 1)) or 1
+
+    def evaluate_single(draws: np.ndarray) -> dict:
+        return run_chunk(spec, draws, threads=threads)
+
+    trace = optimise(
+        method, search_space(spec.family, spec.p, spec.ranges), evaluate_single, budget,
+        method_seed(spec.seed, spec.p, spec.family.stream, method),
+        rows=lambda lo, hi: draw_rows(spec, lo, hi), population=population,
+    )  # fmt: skip
+    extra = {"method": method, "kernel_threads": threads} if threads > 1 else {"method": method}
+    res = TuneResult(spec, trace.draws, trace.columns, time.perf_counter() - t0, extra=extra)
+    return res, trace
+
+
+class SetEvaluator:
+    """Candidates × the first S scenarios of a set; the objective of each candidate."""
+
+    def __init__(self, sset, spec: RunSpec, *, n_scenarios: int, objective: str, cost: str,
+                 reach_distance: float = 0.05, options: dict | None = None,
+                 max_saturated_share: float | None = None):  # fmt: skip
+        self.sset, self.spec, self.S = sset, spec, n_scenarios
+        self.obj, self.cost = parse_objective(objective), cost
+        self.kw = dict(reach_distance=reach_distance, options=options or {})
+        self.max_sat, self.results = max_saturated_share, []
+        cost_column(cost)
+
+    def __call__(self, draws: np.ndarray) -> dict:
+        spec = self.spec
+        res = evaluate(
+            self.sset, spec.family, spec.p, draws, spec.config, n_scenarios=self.S,
+            seed=spec.seed, jobs=spec.jobs, backend=spec.backend, v_law=spec.v_law,
+            draw_columns=spec.draw_columns, **self.kw,
+        )  # fmt: skip
+        self.results.append(res)
+        C = res.matrix(cost_column(self.cost))
+        out = {g: res.matrix(g)[:, 0] for g in res.gain_columns}
+        out["cost"] = robust_objective(C, self.obj, res.feasible(self.cost, self.max_sat))
+        return out
+
+
+def concat_robust(parts: list[RobustResult], wall_time: float = 0.0) -> RobustResult:
+    """One result of several evaluations of the same scenarios (candidates renumbered)."""
+    first, offset, sims = parts[0], 0, []
+    for r in parts:
+        sims.append(np.asarray(r.columns["sim"]) + offset)
+        offset += r.n
+    cols = {k: np.concatenate([np.asarray(r.columns[k]) for r in parts]) for k in first.columns}
+    cols["sim"] = np.concatenate(sims)
+    return dataclasses.replace(
+        first, n=offset, draws=np.concatenate([r.draws for r in parts]), columns=cols,
+        wall_time=wall_time,
+    )  # fmt: skip
+
+
+def search_set(sset, spec: RunSpec, method: str, budget: int, *, population: int | None = None,
+               **evaluator) -> tuple[RobustResult, Trace]:  # fmt: skip
+    """``budget`` candidates of ``method``, each on S scenarios of ``sset``; the
+    objective (``evaluator``: n_scenarios, objective, cost, …) is what the search minimises."""
+    t0 = time.perf_counter()
+    spec = _sized(spec, budget)
+    ev = SetEvaluator(sset, spec, **evaluator)
+    trace = optimise(
+        method, search_space(spec.family, spec.p, spec.ranges), ev, budget,
+        method_seed(spec.seed, spec.p, spec.family.stream, method),
+        rows=lambda lo, hi: draw_rows(spec, lo, hi), population=population,
+    )  # fmt: skip
+    return concat_robust(ev.results, time.perf_counter() - t0), trace
+
+
+def history_columns(trace: Trace, draw_columns: list[str], *, seed: int,
+                    sims_per_candidate: int = 1, gain_columns: list[str] | None = None) -> dict:  # fmt: skip
+    """The history table, the same for every method: method, seed, candidate, batch,
+    simulations used so far, the draws, the gains, the cost and the best cost so far."""
+    B = trace.draws.shape[0]
+    cand = np.arange(B, dtype=np.int64)
+    cols: dict = {
+        "method": np.full(B, trace.method, dtype=object),
+        "seed": np.full(B, seed, dtype=np.int64),
+        "candidate": cand,
+        "batch": np.asarray(trace.batch, dtype=np.int64),
+        "n_sims": (cand + 1) * sims_per_candidate,
+    }
+    for j, c in enumerate(draw_columns):
+        cols[c] = trace.draws[:, j]
+    for g in gain_columns or []:
+        cols[g] = np.asarray(trace.columns[g], dtype=float)
+    cols["cost"] = np.asarray(trace.cost, dtype=float)
+    cols["best_so_far"] = trace.best_so_far
+    return cols
