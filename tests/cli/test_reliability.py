@@ -112,7 +112,10 @@ def test_a_second_run_on_a_locked_output_is_refused(tmp_path):
     assert list(out.iterdir()) == []  # nothing written, no lock file
     res = runner.invoke(app, tune_args(out))  # released: it runs
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["tune_li_lsq_p1.parquet"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "tune_li_lsq_p1.parquet",
+        "tune_li_lsq_p1_history.parquet",
+    ]
 
 
 def test_the_lock_is_held_across_processes(tmp_path):

@@ -47,6 +47,9 @@ DEFAULT_CONFIG = Path("configs/table1.toml")
 # library parameter -> command-line option: the one table of the CLI's names
 FLAGS = {
     "backend": "--backend",
+    "budget": "--budget",
+    "complex_pair": "--complex-pair",
+    "method": "--method",
     "antiwindup": "--antiwindup",
     "chunk_size": "--chunk-size",
     "confidence": "--confidence",

@@ -88,22 +88,17 @@ def _check_robust_run(overrides: dict, resume: bool, n_scenarios: int) -> None:
 
 
 def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, objective, cost,
-                reach_distance, antiwindup, max_saturated_share, out):  # fmt: skip
-    """The ``tune --scenario-set`` path: candidates × scenarios per p, two tables per p.
+                reach_distance, antiwindup, max_saturated_share, out, method="random",
+                pair=False, overwrite=False):  # fmt: skip
+    """The ``tune --scenario-set`` path: candidates × scenarios per p, three tables per p.
 
     ``overrides`` are ``tune``'s run options (n, seed, v_law, controller, jobs,
-    chunk_size, backend), resolved per p by :func:`~linterp.tuning.spec.resolve_run`.
+    chunk_size, backend), resolved per p by :func:`~linterp.tuning.spec.resolve_run`;
+    n is the search's budget of candidates (``method``: docs/optimisers.md).
     """
     from .._files import ensure_writable_dir
     from ..scenario.sets import load_scenario_set
-    from ..tuning.robust import (
-        check_run,
-        cost_column,
-        evaluate,
-        parse_antiwindup,
-        parse_objective,
-    )
-    from ..tuning.sampling import draw
+    from ..tuning.robust import check_run, cost_column, parse_antiwindup, parse_objective
     from ..tuning.spec import resolve_run
 
     _check_robust_run(overrides, resume, n_scenarios)
@@ -119,26 +114,47 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
             param="antiwindup",
         )
     out_dir = ensure_writable_dir(out)
-    for spec in specs:
-        res = evaluate(
-            sset, spec.controller, spec.p, draw(spec), cfg, n_scenarios=n_scenarios,
-            seed=spec.seed, reach_distance=reach_distance, chunk_size=overrides.get("chunk_size"),
-            jobs=spec.jobs, backend=spec.backend, v_law=spec.v_law, options=options,
-            draw_columns=spec.draw_columns,
-        )  # fmt: skip
-        meta = {
-            "controller": spec.controller, "p": spec.p, "v_law": spec.v_law, "config": cfg.data,
-            "seed": spec.seed, "n": spec.n, "n_scenarios": n_scenarios, "scenario_set": sset.name,
-            "set_source": sset.source, "stream": res.stream, "objective": obj.label, "cost": cost,
-            "reach_distance": reach_distance, "antiwindup": antiwindup or "none",
-            "antiwindup_options": options, "max_saturated_share": max_saturated_share,
-            "wall_time_s": round(res.wall_time, 3), "peak_memory_mb": peak_memory_mb(),
-            "jobs": spec.jobs, "backend": spec.backend, "draw_columns": res.draw_columns,
-            "gain_columns": res.gain_columns,
-        }  # fmt: skip
-        _write_tables(
-            res, obj, meta, out_dir / f"tune_{sset.name}_{spec.controller}_p{spec.p}{tag}"
-        )
+    evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
+                     reach_distance=reach_distance, options=options,
+                     max_saturated_share=max_saturated_share)  # fmt: skip
+    from ..io.runs import check_new_files
+
+    stems = [out_dir / _robust_stem(sset, spec, method, pair, tag) for spec in specs]
+    check_new_files([f"{s}_{x}.parquet" for s in stems for x in ("matrix", "candidates", "history")],
+                    overwrite=overwrite)  # fmt: skip
+    for spec, stem in zip(specs, stems, strict=True):
+        _robust_one(sset, spec, method, pair, evaluator, obj, antiwindup, stem)
+
+
+def _robust_stem(sset, spec, method: str, pair: bool, tag: str) -> Path:
+    suffix = ("" if method == "random" else f"_{method}") + ("_pair" if pair else "")
+    return Path(f"tune_{sset.name}_{spec.controller}_p{spec.p}{tag}{suffix}")
+
+
+def _robust_one(sset, spec, method, pair, evaluator, obj, antiwindup, stem: Path) -> None:
+    from ..tuning.search import history_columns, search_set
+    from .search import history_meta
+
+    res, trace = search_set(sset, spec, method, spec.n, **evaluator)
+    meta = {
+        "controller": spec.controller, "p": spec.p, "v_law": spec.v_law, "config": spec.config.data,
+        "seed": spec.seed, "n": spec.n, "n_scenarios": res.n_scenarios, "scenario_set": sset.name,
+        "set_source": sset.source, "stream": res.stream, "objective": obj.label,
+        "cost": evaluator["cost"], "reach_distance": evaluator["reach_distance"],
+        "antiwindup": antiwindup or "none", "antiwindup_options": evaluator["options"],
+        "max_saturated_share": evaluator["max_saturated_share"], "method": method,
+        "wall_time_s": round(res.wall_time, 3), "peak_memory_mb": peak_memory_mb(),
+        "jobs": spec.jobs, "backend": spec.backend, "draw_columns": res.draw_columns,
+        "gain_columns": res.gain_columns,
+    }  # fmt: skip
+    _write_tables(res, obj, meta, stem)
+    hist = history_columns(trace, spec.draw_columns, seed=spec.seed,
+                           sims_per_candidate=res.n_scenarios, gain_columns=res.gain_columns)  # fmt: skip
+    from ..io.results import write_history
+
+    hmeta = history_meta(spec, method, spec.n, scenario_set=sset.name, objective=obj.label,
+                         cost=evaluator["cost"], n_scenarios=res.n_scenarios)  # fmt: skip
+    write_history(hist, hmeta, stem.with_name(stem.name + "_history.parquet"))
 
 
 def _write_tables(res, obj, meta: dict, stem: Path) -> None:

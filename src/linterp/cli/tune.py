@@ -14,6 +14,7 @@ import typer
 from ..core.controllers import V_LAWS
 from ..core.families import FAMILIES
 from ..tuning.backends import BACKENDS
+from ..tuning.optimize import METHODS, ROOT_BOXES
 from ._app import DEFAULT_CONFIG, ConfigOpt, SetOpt, load_cli_config
 from .robust import (
     AntiwindupOpt,
@@ -25,13 +26,15 @@ from .robust import (
     ScenarioSetOpt,
 )
 
-__all__ = ["tune", "VLaw", "Backend", "Family"]
+__all__ = ["tune", "VLaw", "Backend", "Family", "Method", "Roots"]
 
 # the choices come from the library's own tables, so the help lists them and they cannot
 # drift apart
 VLaw = Enum("VLaw", {v: v for v in V_LAWS}, type=str)
 Backend = Enum("Backend", {b: b for b in BACKENDS}, type=str)
 Family = Enum("Family", {f: f for f in FAMILIES}, type=str)
+Method = Enum("Method", {m: m for m in METHODS}, type=str)
+Roots = Enum("Roots", {b: b for b in ROOT_BOXES}, type=str)
 
 
 def _value(choice) -> str | None:
@@ -167,12 +170,14 @@ def _progress_bar(show: bool, description: str, total: int):
 def _run_one(files, out_dir: Path, show: bool) -> None:
     from ..io.results import write_tune
     from ..tuning.sampling import run_tune
+    from .search import write_random_history
 
     spec = files.spec
     with _checkpoint_guard(files):
         with _progress_bar(show, f"p={spec.p}", spec.n) as bar:
             res = run_tune(spec, checkpoint=files.request, progress=bar)
         path = write_tune(res, out_dir)
+        write_random_history(spec, path)
     files.finish()
     typer.echo(_summary(res, path))
 
@@ -226,6 +231,28 @@ _Resume = Annotated[
 _Controller = Annotated[
     Family | None, typer.Option(help="Controller family (config: controller.name).")
 ]
+_Method = Annotated[
+    Method,
+    typer.Option(
+        help="Search method: the paper's random draws, scrambled Sobol points, CMA-ES or "
+        "Optuna's TPE (docs/optimisers.md)."
+    ),
+]
+_Budget = Annotated[
+    int | None, typer.Option(min=1, help="Candidates per p (the same as --n; default tuning.n).")
+]
+_RootsOpt = Annotated[
+    Roots | None,
+    typer.Option(
+        "--roots", help="Root box: paper (0.88, 0.99) or open (0.001, 0.999); default the config's."
+    ),
+]
+_Pair = Annotated[
+    bool,
+    typer.Option(
+        "--complex-pair", help="LI with p >= 1: p - 1 real roots and a complex pair rho·e^(±i·phi)."
+    ),
+]
 _Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
 _Overwrite = Annotated[
     bool,
@@ -257,6 +284,10 @@ def tune(
     antiwindup: AntiwindupOpt = None,
     max_saturated_share: MaxSatOpt = None,
     overwrite: _Overwrite = False,
+    method: _Method = Method.random,
+    budget: _Budget = None,
+    roots: _RootsOpt = None,
+    complex_pair: _Pair = False,
 ):
     """Monte Carlo tuning (paper Sec. 4.1): n random root sets per p, one Parquet file per p."""
     from .._files import ensure_writable_dir, locked_dir
@@ -264,9 +295,11 @@ def tune(
     from ..tuning.spec import resolve_run
 
     ps = parse_p(p)
-    cfg = load_cli_config(config, sets)
-    overrides = dict(n=n, seed=seed, v_law=_value(v_law), controller=_value(controller))
+    cfg = load_cli_config(config, [*(sets or []), *_root_box(roots)])
+    overrides = dict(n=_budget(n, budget), seed=seed, v_law=_value(v_law))
+    overrides |= dict(controller=_family(_value(controller), complex_pair))
     overrides |= dict(jobs=jobs, chunk_size=chunk_size, backend=backend.value)
+    search = dict(method=method.value, pair=complex_pair, overwrite=overwrite)
     if scenario_set is not None:  # robust tuning: every candidate on a scenario set
         from .robust import robust_tune
 
@@ -274,14 +307,60 @@ def tune(
             n_scenarios=n_scenarios, objective=objective, cost=cost, antiwindup=antiwindup
         )
         robust |= dict(reach_distance=reach_distance, max_saturated_share=max_saturated_share)
-        return robust_tune(
-            ps, cfg, overrides, scenario_set=scenario_set, resume=resume, out=out, **robust
-        )
+        return robust_tune(ps, cfg, overrides, scenario_set=scenario_set, resume=resume,
+                           out=out, **robust, **search)  # fmt: skip
     overrides |= dict(connect_timeout=connect_timeout)
     specs = [resolve_run(cfg, pi, scheduler=scheduler, **overrides) for pi in ps]
     out_dir = ensure_writable_dir(out)
     with locked_dir(out_dir, "out", "another 'linterp tune'"):
-        _tune_locked(specs, out_dir, (resume, overwrite), jobs, quiet)
+        if method.value == "random" and not complex_pair:
+            return _tune_locked(specs, out_dir, (resume, overwrite), jobs, quiet)
+        from .search import search_locked
+
+        _check_search(resume, backend.value)
+        search_locked(specs, out_dir, **search)
+
+
+def _root_box(roots) -> list[str]:
+    if roots is None:
+        return []
+    lo, hi = ROOT_BOXES[roots.value]
+    return [f"tuning.root_low={lo!r}", f"tuning.root_high={hi!r}"]
+
+
+def _budget(n: int | None, budget: int | None) -> int | None:
+    from ..errors import LinterpError
+
+    if n is not None and budget is not None and n != budget:
+        raise LinterpError(
+            f"give `budget` or `n` (the same number of candidates), not both; got {budget} and {n}",
+            param="budget",
+        )
+    return n if budget is None else budget
+
+
+def _family(controller: str | None, pair: bool):
+    from ..core.families import LI_PAIR
+    from ..errors import LinterpError
+
+    if not pair:
+        return controller
+    if controller not in (None, "li"):
+        raise LinterpError(
+            f"complex_pair applies to the li controller only; got `controller` {controller}",
+            param="complex_pair",
+        )
+    return LI_PAIR
+
+
+def _check_search(resume: bool, backend: str) -> None:
+    from ..errors import LinterpError
+
+    if resume or backend == "dask":
+        raise LinterpError(
+            "method sobol, cmaes, tpe and complex_pair run locally, without `resume`",
+            param="method",
+        )
 
 
 def _tune_locked(specs, out_dir: Path, modes: tuple[bool, bool], jobs: int, quiet: bool) -> None:

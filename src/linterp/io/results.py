@@ -55,6 +55,11 @@ __all__ = [
     "write_frame",
     "read_frame",
     "best_from_tuning",
+    "search_stem",
+    "columns_table",
+    "write_columns",
+    "write_history",
+    "history_of_table",
 ]
 
 META_KEY = b"linterp"
@@ -129,6 +134,62 @@ def tune_table(result):
     table = pa.table(arrays)
     meta = json.dumps(tune_metadata(result), sort_keys=True).encode()
     return table.replace_schema_metadata({META_KEY: meta})
+
+
+def search_stem(p: int, v_law: str | None, controller: str, method: str = "random",
+                pair: bool = False) -> str:  # fmt: skip
+    """The name of a search's files without ``.parquet``: ``tune_li_lsq_p2`` for the
+    paper's random search (its table is :func:`tune_filename`), ``tune_li_lsq_p2_cmaes``,
+    ``tune_li_lsq_p2_tpe_pair`` (a complex root pair) for the others. Only the random
+    search's table matches the pattern the report reads as Table 1."""
+    stem = f"tune_{tune_tag(v_law, controller)}_p{p}"
+    return stem + ("" if method == "random" else f"_{method}") + ("_pair" if pair else "")
+
+
+def columns_table(cols: dict, meta: dict):
+    """A pyarrow Table of named columns (object arrays as strings), ``meta`` attached."""
+    import pyarrow as pa
+
+    arrays = {
+        k: pa.array(np.asarray(v).tolist(), type=pa.string())
+        if np.asarray(v).dtype == object else pa.array(np.asarray(v))
+        for k, v in cols.items()
+    }  # fmt: skip
+    meta_json = json.dumps(meta, sort_keys=True, default=_json_default).encode()
+    return pa.table(arrays).replace_schema_metadata({META_KEY: meta_json})
+
+
+def write_columns(cols: dict, meta: dict, target: str | Path) -> Path:
+    """Write named columns with ``meta`` as one Parquet file, atomically."""
+    return write_table(columns_table(cols, meta), target)
+
+
+def write_history(cols: dict, meta: dict, target: str | Path) -> Path:
+    """Write a search history (:func:`linterp.tuning.search.history_columns`)."""
+    return write_columns(cols, {**meta, "table": "history"}, target)
+
+
+def history_of_table(path: str | Path, draw_columns: list[str], gain_columns: list[str]) -> dict:
+    """The random search's history, read from its results table: candidate = sim, in
+    order, one batch (the draws do not depend on the costs), best cost so far."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path, columns=["sim", *draw_columns, *gain_columns, "cost"])
+    meta = json.loads(table.schema.metadata[META_KEY])
+    sim = table.column("sim").to_numpy()
+    cost = table.column("cost").to_numpy()
+    cols: dict = {
+        "method": np.full(sim.size, "random", dtype=object),
+        "seed": np.full(sim.size, meta["seed"], dtype=np.int64),
+        "candidate": sim.astype(np.int64),
+        "batch": np.zeros(sim.size, dtype=np.int64),
+        "n_sims": sim.astype(np.int64) + 1,
+    }
+    for c in [*draw_columns, *gain_columns]:
+        cols[c] = table.column(c).to_numpy()
+    cols["cost"] = cost
+    cols["best_so_far"] = np.minimum.accumulate(cost)
+    return cols
 
 
 def created_time() -> str | None:

@@ -21,7 +21,7 @@ from ..tuning.sampling import draw_rows
 from ..tuning.spec import RunSpec
 from .results import read_tune, tune_filename
 
-__all__ = ["RunFiles", "completed_table_matches", "plan_run_files"]
+__all__ = ["RunFiles", "check_new_files", "completed_table_matches", "plan_run_files"]
 
 
 @dataclass
@@ -108,3 +108,13 @@ def plan_run_files(
             param="overwrite",
         )
     return RunFiles(spec, table_path, request, complete=complete)
+
+
+def check_new_files(paths, *, overwrite: bool) -> None:
+    """Refuse to replace any of ``paths`` without ``overwrite`` (checked before any work)."""
+    for path in map(Path, paths):
+        if path.exists() and not overwrite:
+            raise LinterpError(
+                f"results file '{path}' exists; pass `overwrite` to replace it",
+                param="overwrite",
+            )

@@ -44,6 +44,8 @@ def _controller(meta: dict) -> str:
     if meta["controller"] == "li":
         name += f" p={meta['p']}"
     aw = meta.get("antiwindup", "none")
+    method = meta.get("method", "random")  # a search other than the paper's draws
+    name += "" if method == "random" else f", {method}"
     return name + ("" if aw == "none" else f", anti-windup {aw}")
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from .._files import atomic_path, ensure_writable_dir
 from ..errors import LinterpError
 from ..io.results import find_tune_files, read_tune, tune_filename
+from .convergence import convergence_section
 from .html import write_html
 from .plots import PAPER_MINIMA, cost_vs_roots, fig2
 from .robust import robust_section
@@ -384,6 +385,7 @@ def make_report(
         sources.append(_describe_source(path, meta))
     figures = _figures(out, frames, metas, paper_frames)
     text = render(frames, metas, paper_frames, figures, sources)
+    text += convergence_section(results, out, metas[min(metas)]["v_law"], sorted(files))
     text += robust_section(results / "robust", out)
     target = out / "report.md"
     with atomic_path(target) as tmp:

@@ -1,0 +1,111 @@
+"""`linterp tune --method …`, `--budget`, `--roots`, `--complex-pair` on the command line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from helpers import TABLE1
+from typer.testing import CliRunner
+
+from linterp.cli import app
+
+pytest.importorskip("cmaes")
+pytest.importorskip("optuna")
+
+runner = CliRunner()
+SMALL = ["--set", "simulation.n_steps=60", "--config", str(TABLE1), "--quiet"]
+
+
+def tune(out, *extra, p="1"):
+    return runner.invoke(app, ["tune", "--p", p, *SMALL, "--out", str(out), *extra])
+
+
+def _meta(path):
+    return json.loads(pq.read_schema(path).metadata[b"linterp"])
+
+
+def test_every_method_writes_a_table_and_a_history_of_the_same_columns(tmp_path):
+    names = {}
+    for method in ("random", "sobol", "cmaes", "tpe"):
+        res = tune(tmp_path, "--method", method, "--budget", "24")
+        assert res.exit_code == 0, res.output
+        stem = "tune_li_lsq_p1" + ("" if method == "random" else f"_{method}")
+        table = pq.read_table(tmp_path / f"{stem}.parquet").to_pandas()
+        hist = pq.read_table(tmp_path / f"{stem}_history.parquet").to_pandas()
+        assert len(table) == len(hist) == 24
+        assert set(hist["method"]) == {method}
+        np.testing.assert_array_equal(hist["cost"], table["cost"])  # candidate c = sim c
+        np.testing.assert_array_equal(hist["best_so_far"], np.minimum.accumulate(table["cost"]))
+        assert _meta(tmp_path / f"{stem}_history.parquet")["method"] == method
+        names[method] = list(hist.columns)
+    assert len({tuple(v) for v in names.values()}) == 1, names
+
+
+def test_roots_open_is_recorded_and_respected(tmp_path):
+    res = tune(tmp_path, "--method", "cmaes", "--budget", "30", "--roots", "open")
+    assert res.exit_code == 0, res.output
+    path = tmp_path / "tune_li_lsq_p1_cmaes.parquet"
+    tun = _meta(path)["config"]["tuning"]
+    assert (tun["root_low"], tun["root_high"]) == (0.001, 0.999)
+    df = pq.read_table(path).to_pandas()
+    assert ((df[["r1", "r2"]] > 0.001) & (df[["r1", "r2"]] < 0.999)).all().all()
+    assert (df[["r1", "r2"]] < 0.88).any().any()  # it did leave the paper's box
+
+
+def test_a_complex_pair_writes_rho_and_phi(tmp_path):
+    res = tune(tmp_path, "--method", "sobol", "--budget", "8", "--complex-pair", p="2")
+    assert res.exit_code == 0, res.output
+    df = pq.read_table(tmp_path / "tune_li_lsq_p2_sobol_pair.parquet").to_pandas()
+    assert {"r1", "rho", "phi", "k", "K1", "K2"} <= set(df.columns)
+    assert ((df["phi"] > 0) & (df["phi"] < np.pi)).all()
+    np.testing.assert_allclose(df["k"], df["r1"] * df["rho"] ** 2, rtol=1e-14)
+
+
+@pytest.mark.parametrize(
+    "extra,p,flag",
+    [
+        (["--method", "grid"], "1", "--method"),
+        (["--budget", "20", "--n", "10"], "1", "--budget"),
+        (["--budget", "0"], "1", "--budget"),
+        (["--complex-pair"], "0", "--p"),
+        (["--complex-pair", "--controller", "vfo"], "0", "--complex-pair"),
+        (["--roots", "wide"], "1", "--roots"),
+        (["--method", "cmaes", "--resume"], "1", "--method"),
+    ],
+)
+def test_bad_search_options_are_one_line_exit_2_and_no_file(tmp_path, extra, p, flag):
+    out = tmp_path / "o"
+    out.mkdir()
+    res = tune(out, *extra, p=p)
+    assert res.exit_code == 2, res.output
+    err = res.stderr.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error:") and flag in err, err
+    assert "Traceback" not in res.output
+    assert list(out.iterdir()) == []
+
+
+def test_a_search_does_not_replace_its_tables_without_overwrite(tmp_path):
+    assert tune(tmp_path, "--method", "sobol", "--budget", "4").exit_code == 0
+    before = (tmp_path / "tune_li_lsq_p1_sobol.parquet").read_bytes()
+    res = tune(tmp_path, "--method", "sobol", "--budget", "5")
+    assert res.exit_code == 2 and "--overwrite" in res.stderr
+    assert (tmp_path / "tune_li_lsq_p1_sobol.parquet").read_bytes() == before
+    res = tune(tmp_path, "--method", "sobol", "--budget", "5", "--overwrite")
+    assert res.exit_code == 0, res.output
+    assert len(pq.read_table(tmp_path / "tune_li_lsq_p1_sobol.parquet")) == 5
+
+
+def test_a_search_on_a_scenario_set_writes_three_tables(tmp_path):
+    res = runner.invoke(app, ["tune", "--p", "1", "--method", "cmaes", "--budget", "8",
+                              "--scenario-set", "nominal", "--n-scenarios", "2",
+                              "--objective", "mean", "--out", str(tmp_path)])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    stem = tmp_path / "tune_nominal_li_p1_cmaes"
+    cand = pq.read_table(f"{stem}_candidates.parquet").to_pandas()
+    hist = pq.read_table(f"{stem}_history.parquet").to_pandas()
+    assert len(pq.read_table(f"{stem}_matrix.parquet")) == 16
+    np.testing.assert_array_equal(hist["cost"], cand["objective"])
+    np.testing.assert_array_equal(hist["n_sims"], 2 * np.arange(1, 9))
