@@ -32,3 +32,14 @@ def two_sample_reference(x0, y0, x1, y1, Ts=TS):
     """A reference with samples n = 0, 1 only (derivatives unused by the LI controller)."""
     z = np.zeros(2)
     return L.Reference(Ts, np.array([x0, x1]), np.array([y0, y1]), z, z, z, z, "two-point")
+
+
+def stopping_reference(Ts=TS, speed=0.2, heading=0.0, t_stop=10.0, duration=30.0, start=(0.0, 0.0)):
+    """A straight line at ``speed`` that stands still from ``t_stop`` on: z_ref(t) = start
+    + speed·min(t, t_stop)·(cos, sin)(heading); x_ref = min(0.2 t, 2) with the defaults."""
+    t = np.arange(int(round(duration / Ts)) + 1) * Ts
+    s = speed * np.minimum(t, t_stop)
+    v = np.where(t < t_stop, speed, 0.0)
+    c, sn = np.cos(heading), np.sin(heading)
+    z = np.zeros_like(t)
+    return L.Reference(Ts, start[0] + s * c, start[1] + s * sn, v * c, v * sn, z, z.copy(), "stop")

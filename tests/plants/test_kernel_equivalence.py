@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import stopping_reference
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -60,6 +61,8 @@ REFERENCES = {
     "circle": lambda: L.make_reference("circle", TS, radius=1.5, speed=0.3, duration=20.0),
     "lemniscate": lambda: L.make_reference("lemniscate", TS, duration=20.0),
     "square": lambda: L.make_reference("square", TS, side=1.0, speed=0.3),
+    # stands still from t = 3 s: the held heading of LinearInterpolation (``hold``)
+    "stop": lambda: stopping_reference(TS, speed=0.3, heading=0.7, t_stop=3.0, duration=20.0),
 }
 
 
@@ -171,3 +174,26 @@ def test_off_reference_start_saturates_and_matches(table1_reference):
         res = compare(ctrl, L.Pioneer(), table1_reference, (0.0, -1.5, 0.0), 600, record=True,
                       window=CostWindow(reach_distance=0.05))  # fmt: skip
         assert (np.abs(res.states[:, 3]) >= 0.75 - 1e-12).any()  # the speed limit was reached
+
+
+@pytest.mark.parametrize("plant", [L.Kinematic(), L.Pioneer(), MobileSim()], ids=lambda p: p.name)
+def test_held_heading_at_a_stop_matches(plant):
+    """A reference that stops with robots near it: the held rows (θ_ref and the
+    integrators kept, the lsq V) are the engine's to the bit, in every anti-windup mode
+    the kernel covers and every V law; the hold does act (hold=None gives other W)."""
+    rng = np.random.default_rng(11)
+    ref = stopping_reference(TS, speed=0.2, heading=-0.4, t_stop=4.0, duration=15.0)
+    B = 12
+    pose0 = np.stack([rng.normal(0, 0.01, B), rng.normal(0, 0.01, B), rng.normal(-0.4, 0.1, B)])
+    modes = (("none", {}), ("conditional", {"limits": (0.5, 1.0)}), ("clamp", {"clamp": 0.02}))
+    acted = 0
+    for (aw, kw), law in zip(modes, V_LAWS, strict=True):
+        for p in (0, 1, 2):
+            opts = dict(v_law=law, antiwindup=aw if p else "none", **(kw if p else {}))
+            roots = rng.uniform(0.85, 0.95, (B, p + 1))
+            ctrl = LinearInterpolation.from_roots(roots, TS, **opts)
+            res = compare(ctrl, plant, ref, pose0, ref.n_steps, speeds0=(0.2, 0.0), record=True)
+            free = simulate(LinearInterpolation.from_roots(roots, TS, hold=None, **opts),
+                            plant, ref, pose0, speeds0=(0.2, 0.0))  # fmt: skip
+            acted += not np.array_equal(free.W, res.W)
+    assert acted >= 6  # of 9: the hold acted on most runs

@@ -24,6 +24,7 @@ from .trajectories import Reference
 __all__ = [
     "V_LAWS",
     "ANTIWINDUP",
+    "HOLD",
     "LinearInterpolation",
     "LIState",
     "LIBackcalcState",
@@ -39,6 +40,8 @@ ANTIWINDUP = ("none", "conditional", "clamp", "backcalc")
 # Below this the geometry is degenerate (zero displacement, zero turn) and the explicit
 # limit is used instead of the formula.
 _TINY = 1e-12
+# Default stand-still fraction of LinearInterpolation (``hold``, see its docstring).
+HOLD = 0.05
 
 
 def wrap_angle(a):
@@ -165,6 +168,36 @@ class LinearInterpolation:
     accel_limits : optional (du_max m/s², dw_max rad/s²) of the "backcalc" mode.
     saturate_output : clip the returned (V, W) to ``limits`` (the plant's own clamp then
         has nothing to do; our extension too). Default False.
+    hold : the stand-still fraction η (default 0.05; None: eq. 9 everywhere, the old
+        behaviour). **Our decision, not the paper's**: at a reference that stands still
+        the paper's steps leave the heading undefined. Eq. (9) points θ_ref,n+1 along the
+        displacement (Δx_n, Δy_n) to the target of eq. (11), and once the reference stops
+        that displacement is (1 − k)·e_n + ΣK_j U_j, the residual error, whose direction
+        has nothing to do with the path: the robot turns by up to π in one Ts
+        (|W| ≈ 28 rad/s at Ts = 0.1 s) to cover micrometres. With δ = η · s, s the
+        reference's largest step max_n ‖z_ref,n+1 − z_ref,n‖ (its top speed × Ts,
+        :attr:`~linterp.core.trajectories.Reference.step_scale`), a sample where
+
+            ‖z_ref,n+1 − z_ref,n‖ < δ   and   ‖(e_x,n, e_y,n)‖ < δ
+
+        (the reference stands still and the robot is on it, both at the scale of the
+        problem) is *held*:
+
+        * the heading reference keeps its last well-defined value instead of eq. (9):
+          θ_ref,n+1 = θ_ref,n. Then Δθ_n = θ_d,n+1 − θ_n = (1 − k)·e_θ,n + ΣK_j U_j,θ
+          (step 6 and eq. 12 unchanged), so |W_n| is what the heading error asks for in
+          one Ts and nothing more;
+        * V_n is the least-squares V of the first two rows of eq. (4) for that turn,
+          towards z_d,n+1 of eqs. (11), (21), (23) (the "lsq" law, whatever ``v_law``:
+          eq. 10 assumes the turn of eq. 9);
+        * the integrators keep their values, U_j,n+1 = U_j,n (eqs. 20, 23 skipped): the
+          lateral part of a residual error below δ cannot be removed without turning,
+          and integrating it would wind the U_j up until the target leaves δ and the
+          robot turns again.
+
+        Elsewhere (on any moving reference, e.g. the Table 1 sinusoid, whose step never
+        falls below 0.7·s) the command is eq. (9)'s, bit for bit. A reference that never
+        moves has s = 0, so nothing is held.
     """
 
     k: np.ndarray
@@ -180,6 +213,7 @@ class LinearInterpolation:
     gate: float | None = None
     k_aw: float | None = None
     accel_limits: tuple | None = None
+    hold: float | None = HOLD
 
     def __post_init__(self):
         k = np.atleast_1d(np.asarray(self.k, dtype=float))
@@ -213,6 +247,7 @@ class LinearInterpolation:
                 param="limits",
             )
         self._check_backcalc()
+        self._check_hold()
         if self.antiwindup == "clamp" and not (
             self.clamp is not None and np.isfinite(self.clamp) and self.clamp > 0
         ):
@@ -227,6 +262,12 @@ class LinearInterpolation:
             )
         object.__setattr__(self, "k", k)
         object.__setattr__(self, "K", K)
+
+    def _check_hold(self):
+        if self.hold is not None and not (np.isfinite(self.hold) and 0 <= self.hold < 1):
+            raise LinterpError(
+                f"hold must be a number in [0, 1) or None; got {self.hold!r}", param="hold"
+            )
 
     def _check_backcalc(self):
         if self.antiwindup != "backcalc":
@@ -291,10 +332,13 @@ class LinearInterpolation:
         np.subtract(reference.y[n + 1], target[1], out=target[1])
         np.subtract(0.0, target[2], out=target[2])
         base = target.copy() if (self.p and self.antiwindup == "conditional") else None
+        held = self._held(state, reference, n, e)  # None on a moving reference
         if self.p:
             U[0] += Ts * e  # eq. (20)
             for j in range(1, self.p):
                 U[j] += Ts * U[j - 1]  # eq. (23), generalised
+            if held is not None:
+                U = np.where(held, state.U, U)  # held: nothing is integrated
             corr = np.einsum("bj,jcb->cb", self.K, U)
             if self.antiwindup == "clamp":
                 corr = np.clip(corr, -self.clamp, self.clamp)
@@ -302,7 +346,8 @@ class LinearInterpolation:
         else:
             target += 0.0  # as the literal formula does (keeps the sign of zeros)
         # target: eqs. (11), (21), (23); third row: −k·e_θ + ΣK_j U_j,θ
-        V, W, theta_ref_next = self._command(x, y, th, target)
+        hold = None if held is None else (held, state.theta_ref)
+        V, W, theta_ref_next = self._command(x, y, th, target, hold)
         if base is not None:
             Vmax, Wmax = self.limits
             sat = (np.abs(V) > Vmax) | (np.abs(W) > Wmax)
@@ -312,7 +357,7 @@ class LinearInterpolation:
                 # conditional integration (our extension): freeze U where saturated and
                 # recompute the command with the previous integrators
                 base += np.einsum("bj,jcb->cb", self.K, state.U)
-                V0, W0, th0 = self._command(x, y, th, base)
+                V0, W0, th0 = self._command(x, y, th, base, hold)
                 V, W = np.where(sat, V0, V), np.where(sat, W0, W)
                 theta_ref_next = np.where(sat, th0, theta_ref_next)
                 U = np.where(sat, state.U, U)
@@ -342,8 +387,25 @@ class LinearInterpolation:
         U[0] += np.divide(self.k_aw * delta, K1, out=np.zeros_like(delta), where=K1 != 0)
         return U, (Vs, Ws)
 
-    def _command(self, x, y, th, target):
-        """(V, W, θ_ref,n+1) that drive the robot to the target (steps 3–6, eqs. 9, 10, 12)."""
+    def _held(self, state, reference, n, e):
+        """The batch members held at sample n (``hold`` in the class docstring): the
+        reference moves less than δ = hold · reference.step_scale over the sample and the
+        position error is below δ; None where no member is held (always on a moving
+        reference, whose command is then eq. 9's, bit for bit)."""
+        if self.hold is None:
+            return None
+        delta = self.hold * reference.step_scale
+        step = np.hypot(reference.x[n + 1] - reference.x[n], reference.y[n + 1] - reference.y[n])
+        still = step < delta
+        if not np.any(still):
+            return None
+        held = still & (np.hypot(e[0], e[1]) < delta)
+        return held if np.any(held) else None
+
+    def _command(self, x, y, th, target, hold=None):
+        """(V, W, θ_ref,n+1) that drive the robot to the target (steps 3–6, eqs. 9, 10, 12);
+        ``hold`` = (held mask, θ_ref,n): the held members keep θ_ref,n (``hold`` in the
+        class docstring)."""
         Ts = self.Ts
         dx, dy = target[0] - x, target[1] - y
         d = np.hypot(dx, dy)
@@ -359,6 +421,14 @@ class LinearInterpolation:
         dtheta = turn + target[2]  # θ_d,n+1 − θ_n, step 5
         W = dtheta / Ts  # eq. (12)
         V = linear_velocity(self.v_law, d, alpha, half, sigma, dtheta, Ts)
+        if hold is not None:
+            held, theta_ref = hold
+            # θ_ref,n+1 = θ_ref,n; Δθ = (θ_ref,n − θ_n) − k·e_θ + ΣK_j U_j,θ (eq. 12)
+            dtheta_h = (theta_ref - th) + target[2]
+            V_h = linear_velocity("lsq", d, alpha, half, sigma, dtheta_h, Ts)
+            V = np.where(held, V_h, V)
+            W = np.where(held, dtheta_h / Ts, W)
+            theta_ref_next = np.where(held, theta_ref, theta_ref_next)
         return V, W, theta_ref_next
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -63,6 +64,18 @@ class Reference:
     @property
     def speed(self) -> np.ndarray:
         return np.hypot(self.dx, self.dy)
+
+    @cached_property
+    def step_scale(self) -> np.ndarray | float:
+        """Largest distance between consecutive samples, max_n ‖z_ref,n+1 − z_ref,n‖ in m:
+        the reference's top speed × Ts (0 for a reference that never moves). A float, or
+        shape (batch,) for a reference per batch member. Computed once per reference; the
+        linear-interpolation controller scales its stand-still threshold by it."""
+        if self.x.shape[0] < 2:
+            return 0.0 if np.ndim(self.x) == 1 else np.zeros(self.x.shape[1])
+        step = np.hypot(np.diff(self.x, axis=0), np.diff(self.y, axis=0))
+        scale = step.max(axis=0)
+        return float(scale) if np.ndim(scale) == 0 else scale
 
     @property
     def angular_rate(self) -> np.ndarray:

@@ -60,7 +60,10 @@ class ExportSpec:
         return KINDS[self.kind][1]
 
     def controller(self):
-        """The batch-1 linterp controller with exactly these gains (validates them)."""
+        """The batch-1 linterp controller with exactly these gains (validates them): the
+        Python twin of the exported C step. That step computes eq. (9) at every sample,
+        including where a reference stands still (it has no stand-still hold, ``hold`` of
+        LinearInterpolation), so the twin is built with hold=None."""
         from linterp.core.baselines import VFO, Kanayama
         from linterp.core.controllers import LinearInterpolation
 
@@ -76,7 +79,7 @@ class ExportSpec:
             Ts=self.Ts,
             v_law=self.v_law,
             theta_ref0=self.theta_ref0,
-            **self.options,
+            **{**self.options, "hold": None},
         )
 
 

@@ -178,12 +178,17 @@ def _vlaw(law, d, alpha, half, sigma, dtheta, Ts):  # pragma: no cover - compile
 
 
 @_jit
-def _command(law, x, th, dx, dy, atn, t2, Ts):  # pragma: no cover - compiled
-    """LinearInterpolation._command after the arctan2: (V, W, θ_ref,n+1) (eqs. 9, 10, 12)."""
+def _command(law, x, th, dx, dy, atn, t2, Ts, held, thr):  # pragma: no cover - compiled
+    """LinearInterpolation._command after the arctan2: (V, W, θ_ref,n+1) (eqs. 9, 10, 12);
+    a held row (the reference stands still, ``hold``) keeps θ_ref,n = thr."""
     d = math.hypot(dx, dy)
     alpha = _wrap(atn - th)
     if not d > _TINY:
         alpha = 0.0
+    if held:
+        dtheta = (thr - th) + t2
+        V = _vlaw(LAW_LSQ, d, alpha, 0.0, 1.0, dtheta, Ts)
+        return V, dtheta / Ts, thr
     turn = _wrap(2.0 * alpha)
     half = 0.5 * turn
     sigma = 1.0 if abs(alpha - half) < 1.0 else -1.0
@@ -332,13 +337,17 @@ def _sample(n, i, s, xr, yr, fpar, acc, opened, start, div, active, cnt):  # pra
 
 
 @_jit
-def _li_target(i, n, s, xr, yr, thref, U, Uold, G, p, aw, fpar, wk):  # pragma: no cover
+def _li_target(i, n, s, xr, yr, thref, U, Uold, G, p, aw, fpar, wk, still):  # pragma: no cover
     """LinearInterpolation.step up to the target z_d,n+1 (eqs. 11, 20–23), row i.
 
     wk[0:3, i] = target, wk[3:6, i] = the target without ΣK_j·U_j (conditional mode),
-    wk[6:8, i] = (e_x, e_y); G[i] = (k, K_1..K_p); fpar[4] = clamp."""
+    wk[6:8, i] = (e_x, e_y), wk[15, i] = 1 where held (``still``: the reference stands
+    still at n; then |e| < δ = fpar[9]: the integrators keep their values);
+    G[i] = (k, K_1..K_p); fpar[4] = clamp."""
     Ts = fpar[0]
     k = G[i, 0]
+    held = still and math.hypot(xr[n] - s[0, i], yr[n] - s[1, i]) < fpar[9]
+    wk[15, i] = 1.0 if held else 0.0
     for c in range(3):
         if c == 0:
             e, nxt = xr[n] - s[0, i], xr[n + 1]
@@ -356,9 +365,10 @@ def _li_target(i, n, s, xr, yr, thref, U, Uold, G, p, aw, fpar, wk):  # pragma: 
         if aw == AW_CONDITIONAL:
             for j in range(p):
                 Uold[j, c, i] = U[j, c, i]
-        U[0, c, i] = U[0, c, i] + Ts * e  # eq. (20)
-        for j in range(1, p):
-            U[j, c, i] = U[j, c, i] + Ts * U[j - 1, c, i]  # eq. (23), generalised
+        if not held:
+            U[0, c, i] = U[0, c, i] + Ts * e  # eq. (20)
+            for j in range(1, p):
+                U[j, c, i] = U[j, c, i] + Ts * U[j - 1, c, i]  # eq. (23), generalised
         corr = 0.0  # np.einsum accumulates from +0.0, which matters for the sign of a zero
         for j in range(p):
             corr = corr + G[i, 1 + j] * U[j, c, i]
@@ -371,12 +381,15 @@ def _li_target(i, n, s, xr, yr, thref, U, Uold, G, p, aw, fpar, wk):  # pragma: 
 def _li_step(n, m, s, xr, yr, thref, U, Uold, G, p, law, aw, has_gate, sat_out, fpar, wk, at):
     # pragma: no cover - compiled
     """LinearInterpolation.step for the active rows of a block: wk rows are scratch
-    (0–2 target, 3–5 base, 6–7 error, 8–9 Δx Δy, 10 arctan2, 11 sat flag, 12 V, 13 W)."""
+    (0–2 target, 3–5 base, 6–7 error, 8–9 Δx Δy, 10 arctan2, 11 sat flag, 12 V, 13 W,
+    15 held flag)."""
     Ts, Vmax, Wmax, gate = fpar[0], fpar[5], fpar[6], fpar[7]
     act = wk[14]
+    # LinearInterpolation._held: the reference stands still over sample n (δ = fpar[9])
+    still = math.hypot(xr[n + 1] - xr[n], yr[n + 1] - yr[n]) < fpar[9]
     for i in range(m):
         if act[i] != 0.0:
-            _li_target(i, n, s, xr, yr, thref, U, Uold, G, p, aw, fpar, wk)
+            _li_target(i, n, s, xr, yr, thref, U, Uold, G, p, aw, fpar, wk, still)
         wk[8, i] = wk[0, i] - s[0, i]
         wk[9, i] = wk[1, i] - s[1, i]
     _atan2(at[0], wk[9], wk[8], wk[10], m, at[1:4], at[4:5], at[5:8])
@@ -385,7 +398,8 @@ def _li_step(n, m, s, xr, yr, thref, U, Uold, G, p, law, aw, has_gate, sat_out, 
         wk[11, i] = 0.0
         if act[i] == 0.0:
             continue
-        V, W, thn = _command(law, s[0, i], s[2, i], wk[8, i], wk[9, i], wk[10, i], wk[2, i], Ts)
+        V, W, thn = _command(law, s[0, i], s[2, i], wk[8, i], wk[9, i], wk[10, i], wk[2, i], Ts,
+                             wk[15, i] != 0.0, thref[i])  # fmt: skip
         if aw == AW_CONDITIONAL and p > 0:
             sat = abs(V) > Vmax or abs(W) > Wmax
             if has_gate:
@@ -406,9 +420,8 @@ def _li_step(n, m, s, xr, yr, thref, U, Uold, G, p, law, aw, has_gate, sat_out, 
         _atan2(at[0], wk[9], wk[8], wk[10], m, at[1:4], at[4:5], at[5:8])
         for i in range(m):
             if wk[11, i] != 0.0:
-                V, W, thn = _command(
-                    law, s[0, i], s[2, i], wk[8, i], wk[9, i], wk[10, i], wk[5, i], Ts
-                )
+                V, W, thn = _command(law, s[0, i], s[2, i], wk[8, i], wk[9, i], wk[10, i],
+                                     wk[5, i], Ts, wk[15, i] != 0.0, thref[i])  # fmt: skip
                 wk[12, i], wk[13, i], thref[i] = V, W, thn
     if sat_out:
         for i in range(m):
@@ -497,7 +510,7 @@ def _block(lo, hi, N, ref, kan, G, cs0, s0, ipar, fpar, pp, E, dist, met, div, w
     p = ipar[3]
     U = np.zeros((p, 3, m))
     Uold = np.zeros((p, 3, m))
-    wk = np.zeros((15, m))
+    wk = np.zeros((16, m))
     at = at0.copy()  # per-block arctan2 call buffers (pointers, dims, steps)
     acc = np.zeros((4, m))
     opened = np.zeros(m, dtype=np.bool_)

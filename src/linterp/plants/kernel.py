@@ -115,7 +115,7 @@ def available() -> bool:
 
 
 def _controller_args(ctrl, reference, pose, N: int):
-    """(ipar[0:6], fpar[4:9] values, G, initial controller state, kan) of a controller,
+    """(ipar[0:6], fpar[4:10] values, G, initial controller state, kan) of a controller,
     or a string saying why the kernel does not cover it."""
     kind = type(ctrl)
     kan = np.zeros((4, 1))
@@ -139,6 +139,9 @@ def _controller_args(ctrl, reference, pose, N: int):
     else:
         return f"controller {kind.__name__} is not covered by the kernel"
     fpar.append(H_MIN * H_MIN)  # baselines.VFO's threshold, as it computes it
+    hold = getattr(ctrl, "hold", None) if kind is LinearInterpolation else None
+    # δ of LinearInterpolation._held, as it computes it (0: nothing is ever held)
+    fpar.append(0.0 if hold is None else hold * reference.step_scale)
     G = np.ascontiguousarray(G, dtype=float)
     return ipar, fpar, G, np.ascontiguousarray(cs0, dtype=float), kan
 
