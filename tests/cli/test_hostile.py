@@ -177,6 +177,9 @@ RP = ["report", "--out", "{W}/rep", "--no-paper-law", "--results"]
 E = ["experiment", "square", "--out", "{W}/exp"]
 CAL = ["calibrate", "--out", "{W}/cal.json"]
 X = ["export", "--out", "{W}/exported"]
+VG = ["validate", "--scenario-set", "nominal", "--n-scenarios", "2", "--out", "{W}/val", "--gains"]
+VG0 = ["validate", "--n-scenarios", "2", "--gains", "{W}/good/tune_li_lsq_p1.parquet"]
+V = [*VG, "{W}/good/tune_li_lsq_p1.parquet"]  # a validate that would otherwise run
 
 
 def _set(key_value: str, fragment: str | None = None):
@@ -464,6 +467,50 @@ CASES = {
         ["export", "--from", "{W}/good/tune_li_lsq_p1.parquet", "--out", "{W}/afile"],
         "--out",
     ),
+    # ---- validate -----------------------------------------------------------------
+    "validate-gains-missing": ([*VG, "{W}/res/none.parquet"], "none.parquet"),
+    "validate-gains-garbage": (
+        [*VG, "{W}/res/garbage/tune_li_lsq_p1.parquet"],
+        "tune_li_lsq_p1.parquet",
+    ),  # fmt: skip
+    "validate-gains-dir": ([*VG, "{W}/good"], "good"),
+    "validate-gains-no-cost": ([*VG, "{W}/res/no_cost/tune_li_lsq_p1.parquet"], "cost"),
+    "validate-gains-no-root": ([*VG, "{W}/res/no_root/tune_li_lsq_p1.parquet"], "r2"),
+    "validate-gains-no-gain": ([*VG, "{W}/res/no_gain/tune_li_lsq_p1.parquet"], "K1"),
+    "validate-gains-string-cost": ([*VG, "{W}/res/string_cost/tune_li_lsq_p1.parquet"], "cost"),
+    "validate-gains-zero-rows": (
+        [*VG, "{W}/res/zero_rows/tune_li_lsq_p1.parquet"],
+        "tune_li_lsq_p1.parquet",
+    ),  # fmt: skip
+    "validate-gains-meta-empty": (
+        [*VG, "{W}/res/meta_empty/tune_li_lsq_p1.parquet"],
+        "tune_li_lsq_p1.parquet",
+    ),  # fmt: skip
+    "validate-sim-99": ([*V, "--sim", "99"], "--sim"),
+    "validate-sim-negative": ([*V, "--sim", "-1"], "--sim"),
+    "validate-sim-word": ([*V, "--sim", "first"], "--sim"),
+    "validate-sim-and-best": ([*V, "--sim", "0", "--best"], "--sim"),
+    "validate-set-unknown": ([*VG0, "--scenario-set", "bogus"], "bogus"),
+    "validate-set-bad-toml": ([*VG0, "--scenario-set", "{W}/configs/bad.toml"], "bad.toml"),
+    "validate-set-missing-file": ([*VG0, "--scenario-set", "{W}/no.toml"], "no.toml"),
+    "validate-set-absent": (VG0, "--scenario-set"),
+    "validate-n-zero": ([*V, "--n-scenarios", "0"], "--n-scenarios"),
+    "validate-n-word": ([*V, "--n-scenarios", "many"], "--n-scenarios"),
+    "validate-n-huge": ([*V, "--n-scenarios", "1000000000000"], "--n-scenarios"),
+    "validate-seed-negative": ([*V, "--seed", "-1"], "--seed"),
+    "validate-cost-unknown": ([*V, "--cost", "fastest"], "--cost"),
+    "validate-reach-nan": ([*V, "--reach-distance", "nan"], "--reach-distance"),
+    "validate-reach-negative": ([*V, "--reach-distance", "-0.05"], "--reach-distance"),
+    "validate-threshold-nan": ([*V, "--threshold", "nan"], "--threshold"),
+    "validate-threshold-word": ([*V, "--threshold", "low"], "--threshold"),
+    "validate-confidence-1": ([*V, "--confidence", "1"], "--confidence"),
+    "validate-confidence-word": ([*V, "--confidence", "sure"], "--confidence"),
+    "validate-label-long": ([*V, "--label", LONG], "--label"),
+    "tune-set-n-scenarios-huge": (
+        [*T, *FAST, "--scenario-set", "nominal", "--n-scenarios", "1000000000000"],
+        "--n-scenarios",
+    ),
+    "validate-out-file": ([*VG0, "--scenario-set", "nominal", "--out", "{W}/afile"], "--out"),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

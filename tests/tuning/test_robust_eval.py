@@ -8,12 +8,13 @@ from helpers import ROOT
 
 from linterp.core.cost import CostWindow
 from linterp.core.engine import simulate
+from linterp.errors import LinterpError
 from linterp.plants import ActuatorDisturbance, Pioneer
 from linterp.scenario import Scenario
 from linterp.scenario.config import load_config
 from linterp.scenario.sets import load_scenario_set, parse_scenario_set
 from linterp.tuning import draw, resolve_run, run_chunk
-from linterp.tuning.robust import build_candidates, evaluate
+from linterp.tuning.robust import build_candidates, check_scenario_memory, evaluate
 
 CFG = load_config(ROOT / "configs/table1.toml", [])
 
@@ -105,3 +106,16 @@ def test_parse_rejects_nothing_of_the_packaged_sets():
     tomllib = __import__("tomllib") if sys.version_info >= (3, 11) else __import__("tomli")
     for f in SETS_DIR.glob("*.toml"):
         parse_scenario_set(tomllib.loads(f.read_text()))
+
+
+def test_an_evaluation_too_large_for_memory_is_refused_with_its_size():
+    """n_scenarios scenarios hold their references (about 70 bytes a sample): refused up
+    front, naming the size, when they and the n × n_scenarios table cannot fit."""
+    sset = load_scenario_set("nominal")  # 600 steps: about 44 KB a scenario
+    need = check_scenario_memory(sset, 2, 1000, available=10**12)
+    assert 1000 * 40e3 < need < 1000 * 60e3 + 2 * 1000 * 1000
+    with pytest.raises(LinterpError, match=r"n_scenarios = 1000 needs about 0.0\d+ GB") as exc:
+        check_scenario_memory(sset, 2, 1000, available=10**6)
+    assert exc.value.param == "n_scenarios"
+    with pytest.raises(LinterpError, match="n_scenarios must be an integer >= 1"):
+        check_scenario_memory(sset, 2, 0)

@@ -58,6 +58,7 @@ FLAGS = {
     "gains": "--gains",
     "jobs": "--jobs",
     "kind": "--plant",
+    "label": "--label",
     "max_saturated_share": "--max-saturated-share",
     "n": "--n",
     "n_scenarios": "--n-scenarios",

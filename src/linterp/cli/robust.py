@@ -98,6 +98,7 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
     from ..scenario.sets import load_scenario_set
     from ..tuning.robust import (
         check_run,
+        check_scenario_memory,
         cost_column,
         evaluate,
         parse_antiwindup,
@@ -118,6 +119,8 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
             f"antiwindup applies to the li controller only; got `controller` {specs[0].controller}",
             param="antiwindup",
         )
+    for spec in specs:  # before the output directory is made (evaluate checks it again)
+        check_scenario_memory(sset, spec.n, n_scenarios)
     out_dir = ensure_writable_dir(out)
     for spec in specs:
         res = evaluate(

@@ -18,7 +18,14 @@ from ..core.families import family
 from ..errors import LinterpError
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
-from ..tuning.robust import METRIC_COLUMNS, cost_column, evaluate, validation_summary
+from ..tuning.robust import (
+    METRIC_COLUMNS,
+    check_run,
+    check_scenario_memory,
+    cost_column,
+    evaluate,
+    validation_summary,
+)
 from .results import read_tune, write_frame
 
 __all__ = ["validate_gains", "write_validation"]
@@ -46,6 +53,24 @@ def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
     )
 
 
+# the longest file name most file systems allow (ext4, xfs, btrfs, tmpfs: 255 bytes)
+_NAME_MAX = 255
+
+
+def _check_label(label: str, gains: Path) -> None:
+    """The label names validate_{label}.parquet/.json: a plain file name that fits."""
+    what = f"label {label!r}" + ("" if label != gains.stem else " (the gains file's name)")
+    if not label or label in (".", "..") or "/" in label or "\0" in label:
+        raise LinterpError(f"{what} must be a plain file name", param="label")
+    size = len(f"validate_{label}.parquet".encode())
+    if size > _NAME_MAX:
+        raise LinterpError(
+            f"label is too long: validate_{{label}}.parquet would be a {size}-byte file name, "
+            f"at most {_NAME_MAX}",
+            param="label",
+        )
+
+
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None):  # fmt: skip
     """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
@@ -55,6 +80,14 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     """
     import pandas as pd
 
+    gains = Path(gains)
+    if gains.is_dir():
+        raise LinterpError(
+            f"gains '{gains}' is a directory; give a tuning table (tune_*.parquet) or a "
+            "robust *_candidates.parquet",
+            param="gains",
+        )
+    _check_label(label or gains.stem, gains)
     df, meta = read_tune(gains)
     sset = load_scenario_set(scenario_set)
     controller, p = meta["controller"], int(meta["p"])
@@ -64,6 +97,8 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     cfg = config_from_dict(meta["config"])
     options = meta.get("antiwindup_options") or {}
     options = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
+    check_run(1, "sequential", None, reach_distance)
+    check_scenario_memory(sset, 1, n_scenarios)
     if out is not None:
         ensure_writable_dir(out)
     res = evaluate(

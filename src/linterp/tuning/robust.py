@@ -42,6 +42,7 @@ __all__ = [
     "COST_KINDS",
     "cost_column",
     "check_run",
+    "check_scenario_memory",
     "Objective",
     "parse_objective",
     "cvar",
@@ -392,10 +393,11 @@ def evaluate(
         )
 
     check_run(jobs, backend, chunk_size, reach_distance)
-    t0 = time.perf_counter()
-    scenarios = sset.draw(seed, n_scenarios, stream=stream)
     draws = np.atleast_2d(np.asarray(draws, dtype=float))
     n = draws.shape[0]
+    check_scenario_memory(sset, n, n_scenarios)
+    t0 = time.perf_counter()
+    scenarios = sset.draw(seed, n_scenarios, stream=stream)
     v_law = v_law or cfg.get("controller.v_law")
     chunk = chunk_size or max(1, 2048 // n_scenarios)
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
@@ -422,6 +424,32 @@ def evaluate(
         list(draw_columns or [f"d{j}" for j in range(draws.shape[1])]), draws, long, gains,
         reach_distance, time.perf_counter() - t0,
     )  # fmt: skip
+
+
+# A drawn scenario holds its reference (the arrays of n_steps + 1 samples) and a few small
+# objects: measured 42 KB for 600 steps (nominal set), about 70 bytes per sample.
+_SCENARIO_BYTES_PER_SAMPLE = 72
+_SCENARIO_BYTES = 1024
+
+
+def check_scenario_memory(sset: ScenarioSet, n: int, n_scenarios: int, available=None) -> int:
+    """Refuse, before any work or file, an evaluation whose drawn scenarios and table of
+    n × n_scenarios rows cannot fit in memory; returns the estimate in bytes."""
+    from .plan import _TABLE_COPIES, available_memory, check_count
+
+    check_count("n_scenarios", n_scenarios)
+    scen = n_scenarios * (_SCENARIO_BYTES_PER_SAMPLE * (sset.n_steps + 1) + _SCENARIO_BYTES)
+    table = n * n_scenarios * (len(METRIC_COLUMNS) + 8) * 8 * _TABLE_COPIES
+    need = scen + table
+    have = available_memory() if available is None else available
+    if have is not None and need > have:
+        raise LinterpError(
+            f"n_scenarios = {n_scenarios} needs about {need / 1e9:.3g} GB of memory for its "
+            f"scenarios and results ({n} × {n_scenarios} rows); {have / 1e9:.3g} GB are "
+            "available. Lower `n_scenarios`",
+            param="n_scenarios",
+        )
+    return need
 
 
 def check_run(jobs, backend, chunk_size, reach_distance) -> None:
