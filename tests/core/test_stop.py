@@ -207,3 +207,23 @@ def test_closed_loops_on_references_that_stop(case):
     assert np.all(np.abs(W[held]) <= np.abs(need[held]) * (1 + 1e-12) + 1e-12)
     if isinstance(plant, Kinematic):
         assert np.all(np.abs(W[held]) < 1e-6)
+
+
+def test_no_packaged_reference_ever_stands_still():
+    """The hold acts only where a reference steps less than HOLD·s: none of the packaged
+    references does (measured minima: 0.71 to 0.80 of s for the Sec. 5 experiments and the nominal
+    set, 0.43 for the offset and robust sets), so their results are unchanged."""
+    from helpers import ROOT
+
+    from linterp.scenario import sec5
+    from linterp.scenario.config import load_config
+    from linterp.scenario.sets import load_scenario_set
+
+    def ratio(ref):
+        return np.hypot(np.diff(ref.x, axis=0), np.diff(ref.y, axis=0)).min() / ref.step_scale
+
+    cfg = load_config(ROOT / "src/linterp/data/configs/experiments.toml")
+    refs = [sec5.experiment_scenario(name, cfg).reference for name in sec5.EXPERIMENTS]
+    for name in ("nominal", "offset", "robust"):
+        refs += [d.reference for d in load_scenario_set(name).draw(0, 40)]
+    assert min(ratio(r) for r in refs) > 0.4 > HOLD
