@@ -98,7 +98,13 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
     """
     from .._files import ensure_writable_dir
     from ..scenario.sets import load_scenario_set
-    from ..tuning.robust import check_run, cost_column, parse_antiwindup, parse_objective
+    from ..tuning.robust import (
+        check_run,
+        check_scenario_memory,
+        cost_column,
+        parse_antiwindup,
+        parse_objective,
+    )
     from ..tuning.spec import resolve_run
 
     _check_robust_run(overrides, resume, n_scenarios)
@@ -113,6 +119,8 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
             f"antiwindup applies to the li controller only; got `controller` {specs[0].controller}",
             param="antiwindup",
         )
+    for spec in specs:  # before the output directory is made (evaluate checks it again)
+        check_scenario_memory(sset, spec.n, n_scenarios)
     out_dir = ensure_writable_dir(out)
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
                      reach_distance=reach_distance, options=options,
