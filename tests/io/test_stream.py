@@ -152,9 +152,9 @@ def test_a_resumed_streamed_run_gives_the_uninterrupted_table(tmp_path, monkeypa
 
 def test_the_disk_check_refuses_what_cannot_fit_with_its_size():
     spec = _spec(p=0, n=10**9)
-    with pytest.raises(Exception, match=r"n = 1000000000 needs about 160 GB of disk"):
+    with pytest.raises(Exception, match=r"n = 1000000000 needs about 240 GB of disk"):
         stream.check_table_disk([spec], "out", free=10**10)
-    assert stream.check_table_disk([spec], "out", free=10**12) == 160 * 10**9
+    assert stream.check_table_disk([spec], "out", free=10**12) == 240 * 10**9
     # a small run meets a full disk at once, with the resume command: not refused here
     assert stream.check_table_disk([_spec(p=0, n=1000)], "out", free=0) == 160_000
 

@@ -43,7 +43,8 @@ __all__ = [
     "tune_columns",
     "tune_frame",
     "tune_table",
-    "columns_table",
+    "tune_columns_table",
+    "history_columns_of",
     "run_metadata",
     "read_tune_meta",
     "tune_columns_of",
@@ -59,6 +60,11 @@ __all__ = [
     "write_frame",
     "read_frame",
     "best_from_tuning",
+    "search_stem",
+    "columns_table",
+    "write_columns",
+    "write_history",
+    "history_of_table",
 ]
 
 META_KEY = b"linterp"
@@ -123,17 +129,82 @@ def tune_frame(result):
 
 def tune_table(result):
     """The results table as a pyarrow Table with the linterp metadata attached."""
-    return columns_table(tune_columns(result), tune_metadata(result))
+    return tune_columns_table(tune_columns(result), tune_metadata(result))
 
 
-def columns_table(cols: dict[str, np.ndarray], meta: dict):
+def tune_columns_table(cols: dict[str, np.ndarray], meta: dict):
     """A pyarrow Table of results-table columns (:func:`~linterp.tuning.sampling.
     table_columns`) with ``meta`` as its linterp metadata: the one conversion every
-    results table goes through, whole or one row group at a time."""
+    results table goes through, whole or one row group at a time (no pandas)."""
     from .. import _arrow
 
     blob = json.dumps(meta, sort_keys=True).encode()
     return _arrow.table(cols, strings=_STRING_COLUMNS, metadata={META_KEY: blob})
+
+
+def search_stem(p: int, v_law: str | None, controller: str, method: str = "random",
+                pair: bool = False) -> str:  # fmt: skip
+    """The name of a search's files without ``.parquet``: ``tune_li_lsq_p2`` for the
+    paper's random search (its table is :func:`tune_filename`), ``tune_li_lsq_p2_cmaes``,
+    ``tune_li_lsq_p2_tpe_pair`` (a complex root pair) for the others. Only the random
+    search's table matches the pattern the report reads as Table 1."""
+    stem = f"tune_{tune_tag(v_law, controller)}_p{p}"
+    return stem + ("" if method == "random" else f"_{method}") + ("_pair" if pair else "")
+
+
+def columns_table(cols: dict, meta: dict):
+    """A pyarrow Table of named columns (object arrays as strings), ``meta`` attached
+    (built from the numpy buffers, :mod:`linterp._arrow`: no pandas)."""
+    from .. import _arrow
+
+    cols = {k: np.asarray(v) for k, v in cols.items()}
+    strings = [k for k, v in cols.items() if v.dtype == object]
+    meta_json = json.dumps(meta, sort_keys=True, default=_json_default).encode()
+    return _arrow.table(cols, strings=strings, metadata={META_KEY: meta_json})
+
+
+def write_columns(cols: dict, meta: dict, target: str | Path) -> Path:
+    """Write named columns with ``meta`` as one Parquet file, atomically."""
+    return write_table(columns_table(cols, meta), target)
+
+
+def write_history(cols: dict, meta: dict, target: str | Path) -> Path:
+    """Write a search history (:func:`linterp.tuning.search.history_columns`)."""
+    return write_columns(cols, {**meta, "table": "history"}, target)
+
+
+def history_of_table(path: str | Path, draw_columns: list[str], gain_columns: list[str]) -> dict:
+    """The random search's history, read from its results table: candidate = sim, in
+    order, one batch (the draws do not depend on the costs), best cost so far."""
+    from .. import _arrow
+
+    table = _arrow.read_parquet(path, columns=["sim", *draw_columns, *gain_columns, "cost"])
+    meta = json.loads(table.schema.metadata[META_KEY])
+    return history_columns_of(table, meta["seed"], draw_columns, gain_columns)
+
+
+def history_columns_of(table, seed: int, draw_columns, gain_columns, best_before=None) -> dict:
+    """The random-search history columns of (a row group of) a results table: see
+    :func:`history_of_table`. ``best_before`` is the best cost of the rows before it."""
+    from .. import _arrow
+
+    sim = _arrow.to_numpy(table.column("sim"))
+    cost = _arrow.to_numpy(table.column("cost"))
+    cols: dict = {
+        "method": np.full(sim.size, "random", dtype=object),
+        "seed": np.full(sim.size, seed, dtype=np.int64),
+        "candidate": sim.astype(np.int64),
+        "batch": np.zeros(sim.size, dtype=np.int64),
+        "n_sims": sim.astype(np.int64) + 1,
+    }
+    for c in [*draw_columns, *gain_columns]:
+        cols[c] = _arrow.to_numpy(table.column(c))
+    cols["cost"] = cost
+    if best_before is None:
+        cols["best_so_far"] = np.minimum.accumulate(cost)
+    else:  # the same running minimum, carried on: the same operations, in the same order
+        cols["best_so_far"] = np.minimum.accumulate(np.concatenate([[best_before], cost]))[1:]
+    return cols
 
 
 def created_time() -> str | None:

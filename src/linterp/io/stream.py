@@ -6,7 +6,7 @@ run_tune_chunks` and hands each finished chunk, in sim order, to a
 :data:`ROW_GROUP` rows, so the parent holds at most one row group and one chunk, whatever
 n is; the columns, their order, types and metadata are those of
 :func:`~linterp.io.results.write_tune` (the same conversion,
-:func:`~linterp.io.results.columns_table`). A table of at most :data:`ROW_GROUP` rows
+:func:`~linterp.io.results.tune_columns_table`). A table of at most :data:`ROW_GROUP` rows
 (the Table 1 runs) is one row group, as ``write_tune`` writes it, so the two give the
 same bytes; a larger one has the same columns and values in more row groups.
 
@@ -25,6 +25,7 @@ one at a time, then the new chunks.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 from pathlib import Path
@@ -37,9 +38,16 @@ from ..errors import LinterpError
 from ..tuning.checkpoints import CheckpointRequest
 from ..tuning.sampling import run_tune_chunks, table_columns
 from ..tuning.summary import RunningSummary, TuneSummary, median
-from .results import columns_table, run_metadata, tune_filename
+from .results import run_metadata, tune_columns_table, tune_filename
 
-__all__ = ["ROW_GROUP", "TuneTableWriter", "check_table_disk", "stream_tune", "table_bytes"]
+__all__ = [
+    "ROW_GROUP",
+    "TuneTableWriter",
+    "check_table_disk",
+    "stream_history",
+    "stream_tune",
+    "table_bytes",
+]
 
 # Rows per row group of a streamed table. Writing one row group takes about 1 KB per row
 # for a moment (the columns, their arrow copies and the Parquet encoders' dictionaries),
@@ -91,7 +99,7 @@ class TuneTableWriter:
         if self.rows > rows:  # copies: the rest must not pin the concatenated arrays
             self.pending = [{k: v[rows:].copy() for k, v in cols.items()}]
         self.rows -= rows
-        table = columns_table(head, self.meta)
+        table = tune_columns_table(head, self.meta)
         del cols, head
         if self.writer is None:
             self.writer = pq.ParquetWriter(self.tmp, table.schema)
@@ -148,6 +156,34 @@ def stream_tune(
     return target, sink.stats.finish(spec, extra, wall, med)
 
 
+def stream_history(table_path: Path, draw_columns, gain_columns, meta: dict, target) -> Path:
+    """The random search's history table (:func:`~linterp.io.results.history_of_table`
+    written by :func:`~linterp.io.results.write_history`), made from the results table
+    one row group at a time: the same file, in memory that does not grow with n."""
+    import pyarrow.parquet as pq
+
+    from .results import META_KEY, columns_table, history_columns_of
+
+    meta = {**meta, "table": "history"}
+    names = ["sim", *draw_columns, *gain_columns, "cost"]
+    with atomic_path(target) as tmp, pq.ParquetFile(table_path) as src:
+        seed = json.loads(src.schema_arrow.metadata[META_KEY])["seed"]
+        writer, best = None, None
+        try:
+            for i in range(src.num_row_groups):
+                group = src.read_row_group(i, columns=names)
+                cols = history_columns_of(group, seed, draw_columns, gain_columns, best)
+                best = cols["best_so_far"][-1]
+                table = columns_table(cols, meta)
+                if writer is None:
+                    writer = pq.ParquetWriter(tmp, table.schema)
+                writer.write_table(table, row_group_size=table.num_rows)
+        finally:
+            if writer is not None:
+                writer.close()
+    return Path(target)
+
+
 def table_bytes(spec) -> int:
     """Bytes a run's table takes on disk, about: 8 bytes per value of its numeric
     columns (random doubles barely compress) and little for the repeated strings."""
@@ -170,10 +206,10 @@ _CHECKED_FROM = 64 * 2**20
 def check_table_disk(specs, out: str | Path, free: int | None = None) -> int:
     """Refuse, before anything is created, runs whose tables and checkpoint parts cannot
     fit on the disk of ``out`` (or of its nearest existing parent). Every p's table
-    stays; one p's parts (about its table again) exist at a time. Runs needing less than
-    64 MB are not checked (a full disk fails them at once, with the resume command).
-    Returns the estimate."""
-    need = sum(table_bytes(s) for s in specs) + max(table_bytes(s) for s in specs)
+    stays, with its history table (about as large); one p's parts (about its table again)
+    exist at a time. Runs needing less than 64 MB are not checked (a full disk fails them
+    at once, with the resume command). Returns the estimate."""
+    need = 2 * sum(table_bytes(s) for s in specs) + max(table_bytes(s) for s in specs)
     if need < _CHECKED_FROM:
         return need
     if free is None:
@@ -187,8 +223,8 @@ def check_table_disk(specs, out: str | Path, free: int | None = None) -> int:
     if need > free:
         n = max(s.n for s in specs)
         raise LinterpError(
-            f"n = {n} needs about {_size(need)} of disk for its results table and "
-            f"checkpoint parts; {_size(free)} are free for out '{out}'. Lower n, or "
+            f"n = {n} needs about {_size(need)} of disk for its results and history tables "
+            f"and checkpoint parts; {_size(free)} are free for out '{out}'. Lower n, or "
             "choose another `out`",
             param="n",
         )
