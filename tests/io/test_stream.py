@@ -156,7 +156,7 @@ def test_the_disk_check_refuses_what_cannot_fit_with_its_size():
         stream.check_table_disk([spec], "out", free=10**10)
     assert stream.check_table_disk([spec], "out", free=10**12) == 240 * 10**9
     # a small run meets a full disk at once, with the resume command: not refused here
-    assert stream.check_table_disk([_spec(p=0, n=1000)], "out", free=0) == 160_000
+    assert stream.check_table_disk([_spec(p=0, n=1000)], "out", free=0) == 240_000
 
 
 def _run(code: str, **env) -> subprocess.CompletedProcess:

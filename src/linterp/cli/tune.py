@@ -294,8 +294,7 @@ def tune(
     complex_pair: _Pair = False,
 ):
     """Monte Carlo tuning (paper Sec. 4.1): n random root sets per p, one Parquet file per p."""
-    from .._files import ensure_writable_dir, locked_dir
-    from ..io.stream import check_table_disk
+    from .._files import locked_dir
     from ..tuning.sampling import parse_p
     from ..tuning.spec import resolve_run
 
@@ -316,8 +315,7 @@ def tune(
                            out=out, **robust, **search)  # fmt: skip
     overrides |= dict(connect_timeout=connect_timeout)
     specs = [resolve_run(cfg, pi, scheduler=scheduler, **overrides) for pi in ps]
-    check_table_disk(specs, out)  # before `out` is created
-    out_dir = ensure_writable_dir(out)
+    out_dir = _out_dir(specs, out)
     with locked_dir(out_dir, "out", "another 'linterp tune'"):
         if method.value == "random" and not complex_pair:
             return _tune_locked(specs, out_dir, (resume, overwrite), jobs, quiet)
@@ -325,6 +323,15 @@ def tune(
 
         _check_search(resume, backend.value)
         search_locked(specs, out_dir, **search)
+
+
+def _out_dir(specs, out: Path) -> Path:
+    """``out``, created and proved writable, once its disk is known to hold the run."""
+    from .._files import ensure_writable_dir
+    from ..io.stream import check_table_disk
+
+    check_table_disk(specs, out)  # before `out` is created
+    return ensure_writable_dir(out)
 
 
 def _root_box(roots) -> list[str]:
