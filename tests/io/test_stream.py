@@ -216,3 +216,20 @@ def test_peak_memory_does_not_grow_with_n(tmp_path):
         pq.read_schema(tmp_path / "200000" / "tune_li_lsq_p0.parquet").metadata[b"linterp"]
     )
     assert meta["n"] == 200_000
+
+
+@pytest.mark.parametrize("row_group", [9, 1 << 14])
+def test_the_streamed_history_is_the_whole_table_history(tmp_path, monkeypatch, row_group):
+    from linterp.io.results import history_of_table, write_history
+
+    monkeypatch.setattr(stream, "ROW_GROUP", row_group)
+    spec = _spec(p=1, n=40, chunk_size=6)
+    path, _ = stream.stream_tune(spec, tmp_path)
+    gains, meta = ["k", "K1"], {"method": "random", "n": 40}
+    whole = write_history(history_of_table(path, spec.draw_columns, gains), meta, tmp_path / "a")
+    streamed = stream.stream_history(path, spec.draw_columns, gains, meta, tmp_path / "b")
+    assert pq.read_table(streamed).equals(pq.read_table(whole), check_metadata=True)
+    if row_group >= spec.n:  # one row group: the very bytes
+        assert streamed.read_bytes() == whole.read_bytes()
+    else:  # the running minimum carried across row groups
+        assert pq.ParquetFile(streamed).metadata.num_row_groups == 5
