@@ -129,6 +129,7 @@ def resolve_run(
     jobs = local_workers(backend, jobs)  # one worker per core at most
     if not (isinstance(connect_timeout, int | float) and 0 < connect_timeout <= 3600):
         raise bad_value("connect_timeout", "a number of seconds in (0, 3600]", connect_timeout)
+    fam.draw_columns(p)  # the family checks p here (the complex-pair one needs p >= 1)
     explicit = chunk_size if chunk_size is not None else cfg.get("tuning.chunk_size")
     size = default_chunk_size(n, jobs) if explicit is None else check_count("chunk_size", explicit)
     return RunSpec(
