@@ -109,3 +109,22 @@ def test_a_search_on_a_scenario_set_writes_three_tables(tmp_path):
     assert len(pq.read_table(f"{stem}_matrix.parquet")) == 16
     np.testing.assert_array_equal(hist["cost"], cand["objective"])
     np.testing.assert_array_equal(hist["n_sims"], 2 * np.arange(1, 9))
+
+
+def test_simulate_and_validate_read_a_pair_table_as_its_own_controller(tmp_path):
+    # the pair's draws are (r1, rho, phi): read as roots they would give other gains
+    assert (
+        tune(tmp_path, "--method", "sobol", "--budget", "6", "--complex-pair", p="2").exit_code == 0
+    )
+    path = tmp_path / "tune_li_lsq_p2_sobol_pair.parquet"
+    df = pq.read_table(path).to_pandas()
+    b = int(df["cost"].idxmin())
+    res = runner.invoke(app, ["simulate", "--gains", str(path), "--set", "simulation.n_steps=60",
+                              "--config", str(TABLE1), "--out", str(tmp_path / "run.parquet")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert f"k={df['k'][b]:.6g}" in res.output and f"{df['cost'][b]:.6g}" in res.output
+    res = runner.invoke(app, ["validate", "--gains", str(path), "--scenario-set", "nominal",
+                              "--n-scenarios", "2", "--out", str(tmp_path / "v")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    summary = json.loads((tmp_path / "v" / "validate_tune_li_lsq_p2_sobol_pair.json").read_text())
+    np.testing.assert_allclose(summary["gains"]["K2"], df["K2"][b], rtol=1e-15)

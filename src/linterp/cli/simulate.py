@@ -48,11 +48,10 @@ def _from_gains(path: Path, sim: int | None, controller: str | None, v_law: str 
     tuning table."""
     import numpy as np
 
-    from ..core.families import family
-    from ..io.results import read_tune
+    from ..io.results import family_of, read_tune
 
     df, meta = read_tune(path)
-    fam = family(meta["controller"])
+    fam = family_of(meta)
     if controller is not None and controller != fam.name:
         raise LinterpError(
             f"--controller {controller} differs from the gains file's controller {fam.name}"

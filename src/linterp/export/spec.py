@@ -150,7 +150,7 @@ def load_spec(
     if kind == "li":
         p = int(meta["p"])
         gains = {"k": float(row["k"])} | {f"K{j}": float(row[f"K{j}"]) for j in range(1, p + 1)}
-        draw = [f"r{j}" for j in range(1, p + 2)]
+        draw = meta.get("draw_columns") or [f"r{j}" for j in range(1, p + 2)]  # rho, phi: a pair
     else:
         names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
         gains = {g: float(row[g]) for g in names}

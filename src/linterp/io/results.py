@@ -60,6 +60,7 @@ __all__ = [
     "write_columns",
     "write_history",
     "history_of_table",
+    "family_of",
 ]
 
 META_KEY = b"linterp"
@@ -293,10 +294,19 @@ def _tune_metadata(path: Path, raw: bytes) -> dict:
     return meta
 
 
-def _expected_columns(meta: dict) -> list[str]:
-    from ..core.families import FAMILIES
+def family_of(meta: dict):
+    """The controller family of a results table's metadata: a built-in family by name, or
+    LI with a complex root pair when its draw columns say so (``--complex-pair``); None
+    for a name that is not built in."""
+    from ..core.families import FAMILIES, LI_PAIR
 
-    fam = FAMILIES.get(meta["controller"])
+    if meta.get("controller") == "li" and "rho" in (meta.get("draw_columns") or []):
+        return LI_PAIR
+    return FAMILIES.get(meta.get("controller"))
+
+
+def _expected_columns(meta: dict) -> list[str]:
+    fam = family_of(meta)
     if fam is None:
         return ["sim", "cost", "status"]
     gains = ["k", *(f"K{j + 1}" for j in range(meta["p"]))] if fam.name == "li" else []
@@ -326,10 +336,11 @@ def check_tune_file(path: str | Path, df, meta: dict, exact_rows: bool = False) 
     if missing:
         raise LinterpError(f"results file '{path}' lacks column(s) {', '.join(missing)}")
     extra_roots = [c for c in df.columns if c[:1] == "r" and c[1:].isdigit()]
-    if meta["controller"] == "li" and len(extra_roots) != meta["p"] + 1:
+    want = sum(c[:1] == "r" and c[1:].isdigit() for c in _expected_columns(meta))
+    if meta["controller"] == "li" and len(extra_roots) != want:
         raise LinterpError(
             f"results file '{path}' has {len(extra_roots)} root columns; p = {meta['p']} "
-            f"needs {meta['p'] + 1}"
+            f"needs {want}"
         )
     for c in (m for m in METRICS if m in df.columns):
         if not pd.api.types.is_float_dtype(df[c].dtype):

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path, ensure_writable_dir
-from ..core.families import family
 from ..errors import LinterpError
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
@@ -26,7 +25,7 @@ from ..tuning.robust import (
     evaluate,
     validation_summary,
 )
-from .results import read_tune, write_frame
+from .results import family_of, read_tune, write_frame
 
 __all__ = ["validate_gains", "write_validation"]
 
@@ -91,7 +90,8 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     df, meta = read_tune(gains)
     sset = load_scenario_set(scenario_set)
     controller, p = meta["controller"], int(meta["p"])
-    cols = family(controller).draw_columns(p)
+    fam = family_of(meta)
+    cols = fam.draw_columns(p)
     row, how = _pick_row(df, meta, gains, sim)
     draws = df[cols].to_numpy(dtype=float)[row : row + 1]
     cfg = config_from_dict(meta["config"])
@@ -102,7 +102,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     if out is not None:
         ensure_writable_dir(out)
     res = evaluate(
-        sset, controller, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
+        sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
         v_law=meta.get("v_law"), options=options, draw_columns=cols,
     )  # fmt: skip
