@@ -197,3 +197,30 @@ def test_a_pair_outside_the_unit_circle_or_at_pi_is_refused(bad):
 def test_the_pair_family_needs_p_at_least_1():
     with pytest.raises(LinterpError, match="needs `p` >= 1"):
         resolve_run(load_config(), 0, controller=LI_PAIR)
+
+
+def test_an_infeasible_candidate_is_told_a_penalty_graded_by_its_failed_share():
+    from linterp.tuning.optimize import PENALTY, told
+
+    cols = {"cost": np.array([0.5, np.inf, np.inf]), "infeasible_share": np.array([0, 0.25, 1])}
+    np.testing.assert_array_equal(told(cols), [0.5, 1.25 * PENALTY, 2 * PENALTY])
+    np.testing.assert_array_equal(told({"cost": np.array([np.inf])}), [PENALTY])
+
+
+@pytest.mark.parametrize("method", ["cmaes", "tpe"])
+def test_the_graded_penalty_leads_the_search_into_a_small_feasible_corner(method):
+    space = search_space(KANAYAMA, 0, {"K_x": (0, 1), "K_y": (0, 1), "K_theta": (0, 1)})
+
+    def corner(x, graded=True):  # feasible only where every coordinate exceeds 0.9
+        fail = np.clip(0.9 - x, 0, None).mean(axis=1)  # how far from feasible
+        out = {"cost": np.where(fail == 0, x.sum(axis=1), np.inf)}
+        return out | ({"infeasible_share": fail} if graded else {})
+
+    for seed in range(3):
+        tr = optimise(method, space, corner, 150, method_seed(seed, 0, 2, method))
+        assert np.isfinite(tr.cost).any()
+        assert (tr.draws[np.isfinite(tr.cost)] > 0.9).all()
+    # told a flat penalty, the same searches never get there (a plateau gives no ranking)
+    flat = [optimise(method, space, lambda x: corner(x, False), 150,
+                     method_seed(seed, 0, 2, method)) for seed in range(3)]  # fmt: skip
+    assert not any(np.isfinite(tr.cost).any() for tr in flat)

@@ -26,8 +26,12 @@ history depends on ``seed`` only, never on ``jobs`` or chunking. Optuna's sample
 seeded from that stream, asked and told in a fixed order, in one process.
 
 **Infeasible candidates** (a diverged run, a scenario never reached) keep their +inf
-cost in every table; the optimisers are told :data:`PENALTY` instead. CMA-ES and TPE
-only rank the costs, so any value above every finite cost gives the same search.
+cost in every table; the optimisers are told :data:`PENALTY` instead, times
+(1 + the share of scenarios the candidate fails) when the evaluation reports it (a
+scenario set). CMA-ES and TPE only rank the costs, so any value above every finite cost
+works, and the graded penalty still ranks infeasible candidates: the search moves towards
+the feasible region instead of drifting on a flat plateau (in the open root box most of
+the space fails some scenario of the ``robust`` set).
 """
 
 from __future__ import annotations
@@ -53,6 +57,7 @@ __all__ = [
     "optimise",
     "Trace",
     "check_method",
+    "told",
 ]
 
 METHODS = ("random", "sobol", "cmaes", "tpe")
@@ -231,6 +236,14 @@ def _sampler(method, space, ss, budget, rows, population):
 # ----------------------------------------------------------------------------- the loop
 
 
+def told(cols: dict) -> np.ndarray:
+    """What the search is told: the cost, or for an infeasible candidate PENALTY graded
+    by its ``infeasible_share`` (0 when the evaluation gives none)."""
+    cost = np.asarray(cols["cost"], dtype=float)
+    share = np.asarray(cols.get("infeasible_share", np.zeros_like(cost)), dtype=float)
+    return np.where(np.isfinite(cost), cost, PENALTY * (1.0 + share))
+
+
 @dataclass
 class Trace:
     """What a search evaluated, in order: candidate c is row c of every array."""
@@ -268,8 +281,7 @@ def optimise(
         m = min(sampler.batch, budget - used)
         x = sampler.ask(m)
         cols = evaluate(x)
-        cost = np.asarray(cols["cost"], dtype=float)
-        sampler.tell(x, np.where(np.isfinite(cost), cost, PENALTY))
+        sampler.tell(x, told(cols))
         draws.append(x)
         batches.append(np.full(m, b, dtype=np.int64))
         parts.append(cols)

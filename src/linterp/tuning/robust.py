@@ -426,7 +426,7 @@ def evaluate(
     long.update({k: cols[k] for k in METRIC_COLUMNS})
     long["status"] = np.where(cols["diverged_at"] >= 0, "diverged", "ok")
     return RobustResult(
-        controller, p, sset.name, n, n_scenarios, seed, stream,
+        family(controller).name, p, sset.name, n, n_scenarios, seed, stream,
         list(draw_columns or [f"d{j}" for j in range(draws.shape[1])]), draws, long, gains,
         reach_distance, time.perf_counter() - t0,
     )  # fmt: skip

@@ -79,6 +79,8 @@ class SetEvaluator:
         C = res.matrix(cost_column(self.cost))
         out = {g: res.matrix(g)[:, 0] for g in res.gain_columns}
         out["cost"] = robust_objective(C, self.obj, res.feasible(self.cost, self.max_sat))
+        # how infeasible: the search ranks infeasible candidates by it (optimize.told)
+        out["infeasible_share"] = (~np.isfinite(C)).mean(axis=1)
         return out
 
 
