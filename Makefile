@@ -9,7 +9,7 @@ CONFIG  ?= configs/table1.toml
 # src on the path too, so the targets also work from a checkout without installing
 LINTERP  = PYTHONPATH=src $(PYTHON) -m linterp
 
-.PHONY: install test table1 atrest bench lint format clean
+.PHONY: install test table1 atrest bench bench-tuning lint format clean
 
 install:
 	$(PYTHON) -m pip install -e '.[dev,all]'
@@ -40,6 +40,11 @@ bench:
 	PYTHONPATH=src $(PYTHON) benchmarks/bench_kernel.py --out $(RESULTS)/bench_kernel.json --doc docs/performance-kernel.md
 
 # ruff (format and rules, complexity included) and the layer contracts of pyproject.toml
+# Search methods against random search on budget, 20 seeds each (docs/optimisers.md);
+# about an hour on 2 cores. Never part of `make test`.
+bench-tuning:
+	PYTHONPATH=src $(PYTHON) benchmarks/bench_tuning.py --out benchmarks/results/tuning --seeds 20
+
 lint:
 	$(PYTHON) -m ruff format --check src tests
 	$(PYTHON) -m ruff check src tests
