@@ -287,6 +287,21 @@ def test_configs_lists_the_packaged_scenarios_and_the_reference():
     assert "| `tuning.n` |" in res.stdout
 
 
+def test_configs_lists_the_scenario_sets_and_how_to_use_them():
+    from linterp.scenario.sets import load_scenario_set, packaged_sets
+
+    out = run("configs", "--no-reference").stdout
+    names = packaged_sets()
+    assert {"nominal", "offset", "robust"} <= set(names)
+    section = out[out.index("scenario sets") :]
+    for name in names:  # each set on its own line, with its one-line description
+        line = f"  {name:<10} {load_scenario_set(name).description}"
+        assert line in section.splitlines(), section
+    assert "linterp tune --p 2 --scenario-set NAME" in section
+    assert "--scenario-set" in run("tune", "--help").stdout  # the option it names exists
+    assert "| `tuning.n` |" not in out  # --no-reference leaves the reference out
+
+
 def test_simulate_from_a_tuning_table_and_plot_a_saved_run(tmp_path):
     out = tmp_path / "res"
     base = ["--n", 6, "--jobs", 1, "--config", TABLE1, "--out", out, *FAST]

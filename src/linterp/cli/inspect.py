@@ -1,8 +1,8 @@
 """``linterp configs``, ``linterp plot`` and ``linterp compare``: look at what exists.
 
-``configs`` lists the packaged scenarios and prints the configuration reference;
-``plot`` draws a saved run (``simulate --out``, an experiment's time series) or a tuning
-table; ``compare`` sets cost distributions of tuning tables side by side, with a
+``configs`` lists the packaged scenarios and scenario sets and prints the configuration
+reference; ``plot`` draws a saved run (``simulate --out``, an experiment's time series)
+or a tuning table; ``compare`` sets cost distributions of tuning tables side by side, with a
 Mann–Whitney U test and an effect size against the first file.
 """
 
@@ -23,9 +23,10 @@ def configs(
         bool, typer.Option("--reference/--no-reference", help="Also print the config reference.")
     ] = True,
 ):
-    """List the packaged scenarios and print the configuration reference.
+    """List the packaged scenarios and scenario sets and print the configuration reference.
 
-    The packaged configs work as --config configs/NAME.toml from any directory."""
+    The packaged configs work as --config configs/NAME.toml from any directory, the
+    scenario sets as --scenario-set NAME."""
     from ..scenario.config import PACKAGED_CONFIGS, load_config
     from ..scenario.schema import default_schema
 
@@ -38,9 +39,24 @@ def configs(
         except LinterpError:  # the experiments configs hold other sections
             scen, desc = "-", "Sec. 5 experiments (linterp experiment --config ...)"
         typer.echo(f"  configs/{path.name:<24} {scen:<10} {desc}")
+    _list_scenario_sets()
     if reference:
         typer.echo("\nConfiguration reference (every key, checked before any work):\n")
         typer.echo(default_schema().table())
+
+
+def _list_scenario_sets() -> None:
+    """The packaged scenario sets, each with its description, and how to use them."""
+    from ..scenario.sets import load_scenario_set, packaged_sets
+
+    typer.echo("\nPackaged scenario sets (--scenario-set NAME):")
+    for name in packaged_sets():
+        typer.echo(f"  {name:<10} {load_scenario_set(name).description}")
+    typer.echo(
+        "  robust tuning:   linterp tune --p 2 --scenario-set NAME\n"
+        "  held-out check:  linterp validate --gains FILE --scenario-set NAME\n"
+        "  (or a TOML file of your own in place of NAME; see docs/scenario-sets.md)"
+    )
 
 
 def _run_result(path: Path):
