@@ -156,6 +156,32 @@ def test_tune_same_output_for_jobs_1_and_2(tmp_path):
     assert costs[0] == costs[1]
 
 
+def test_tune_bar_moves_inside_a_chunk_and_the_table_is_the_same(tmp_path, monkeypatch):
+    import contextlib
+    import importlib
+
+    tune_cli = importlib.import_module("linterp.cli.tune")  # the module, not the command
+
+    counts, bar = [], tune_cli._progress_bar
+
+    @contextlib.contextmanager
+    def shown(show, description, total):  # the bar as on a terminal, counts recorded
+        with bar(True, description, total) as update:
+            yield lambda k: (counts.append(k), update(k))
+
+    args = ["--p", "2", "--n", 600, "--chunk-size", 600, "--jobs", 1, "--config", TABLE1, *FAST]
+    assert run("tune", *args, "--out", tmp_path / "q", "--quiet").exit_code == 0
+    assert counts == []
+    monkeypatch.setattr(tune_cli, "_progress_bar", shown)
+    monkeypatch.setattr("linterp.tuning.progress.REPORT_INTERVAL", 0.0)  # numpy engine
+    res = run("tune", *args, "--out", tmp_path / "bar")
+    assert res.exit_code == 0, res.output
+    assert counts[-1] == 600 and counts == sorted(set(counts)), counts
+    assert len([k for k in counts if k < 600]) >= 3, counts  # one chunk, several counts
+    name = "tune_li_lsq_p2.parquet"
+    assert (tmp_path / "bar" / name).read_bytes() == (tmp_path / "q" / name).read_bytes()
+
+
 def test_simulate(tmp_path):
     out, plot = tmp_path / "run.parquet", tmp_path / "run.png"
     res = run("simulate", "--p", 1, "--roots", "0.9,0.92", "--config", TABLE1, "--out", out,

@@ -142,7 +142,9 @@ def _progress_bar(show: bool, description: str, total: int):
         TimeRemainingColumn,
     )
 
-    # redrawn 4 times a second: elapsed time, rate and ETA move between chunk updates
+    # redrawn 4 times a second; the count (and with it rate and ETA) moves inside chunks,
+    # several times a second (linterp.tuning.progress), from a helper thread for loky
+    # workers: rich's Progress is thread-safe
     with Progress(
         "[progress.description]{task.description}",
         BarColumn(),

@@ -221,7 +221,7 @@ def _flag(diverged_at: np.ndarray, active: np.ndarray, bad: np.ndarray, n: int) 
         active &= ~bad
 
 
-def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_distance):
+def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_distance, on_step):
     """Steps 0..N of every run; returns the step each run diverged at (−1: never)."""
     Ts = float(controller.Ts)
     cstate = controller.initial_state(state[:3], reference)
@@ -250,6 +250,8 @@ def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_
             trace.control(n, V, W)
             nxt = plant.step(state, V, W, n, Ts)
             state = nxt if everyone else np.where(active, nxt, state)
+            if on_step is not None:
+                on_step(n + 1, N)
     return diverged_at
 
 
@@ -264,6 +266,7 @@ def simulate(
     record: bool = True,
     window: CostWindow | None = None,
     divergence_distance: float = 10.0,
+    on_step=None,
 ) -> SimulationResult:
     """Run ``controller.batch`` closed loops for ``n_steps`` sampling periods.
 
@@ -280,13 +283,15 @@ def simulate(
     window : the cost window (default: from t = 0).
     divergence_distance : position error in metres beyond which a run is diverged; a
         diverged run is flagged with its step, frozen, and never aborts the batch.
+    on_step : called as ``on_step(n, N)`` after each step n = 1..N, for progress reports
+        (it sees no state; the results are the same with or without it).
     """
     Ts, N, pose0 = _check_inputs(controller, reference, pose0, n_steps, divergence_distance)
     acc = CostAccumulator(window or CostWindow(), controller.batch, Ts)
     state = plant.initial_state(pose0, speeds0)
     trace = _Trace(record, N, state)
     diverged_at = _closed_loop(
-        controller, plant, reference, state, N, acc, trace, divergence_distance
+        controller, plant, reference, state, N, acc, trace, divergence_distance, on_step
     )
     return SimulationResult(
         Ts=Ts,

@@ -100,8 +100,9 @@ class Scenario:
             self.plant, disturbance_deltas(d.seed, d.runs, self.n_steps, d.bound)
         )
 
-    def run(self, controller, *, record: bool = True) -> SimulationResult:
-        """Simulate a (batched) controller in this scenario."""
+    def run(self, controller, *, record: bool = True, on_step=None) -> SimulationResult:
+        """Simulate a (batched) controller in this scenario (``on_step``: see
+        :func:`~linterp.core.engine.simulate`)."""
         return simulate(
             controller,
             self.run_plant(),
@@ -112,6 +113,7 @@ class Scenario:
             record=record,
             window=self.window,
             divergence_distance=self.divergence_distance,
+            on_step=on_step,
         )
 
     def describe(self) -> str:

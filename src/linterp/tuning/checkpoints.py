@@ -32,6 +32,7 @@ from .._files import atomic_path
 from ..errors import LinterpError, WriteFailed
 from .backends import map_chunks
 from .plan import ChunkPlan
+from .progress import Tally, step_reports
 
 __all__ = ["FORMAT", "MANIFEST", "Checkpoint", "CheckpointRequest", "config_hash", "run_planned"]
 
@@ -304,6 +305,7 @@ def run_planned(
     *,
     checkpoint: CheckpointRequest | None = None,
     progress: Callable[[int], None] | None = None,
+    piece: int | None = None,
 ) -> tuple[list[dict[str, np.ndarray]], ChunkPlan]:
     """The chunk outputs of ``fn(spec, lo, hi)`` in sim order, and the plan.
 
@@ -311,10 +313,15 @@ def run_planned(
     it draws its own rows and returns the draw columns first. ``expected(lo, hi)`` gives
     the draws of sims ``[lo, hi)``, against which a resumed part's roots are verified.
 
-    The plan is the spec's, or on resume the interrupted run's. With a checkpoint every finished chunk is written as a part file the moment it
-    arrives, so an interruption at any moment keeps every chunk it had received; on
-    resume, verified parts are reused and only the missing chunks are dispatched.
-    ``progress(k)`` gets the number of simulations done so far.
+    The plan is the spec's, or on resume the interrupted run's. With a checkpoint every
+    finished chunk is written as a part file the moment it is whole, so an interruption
+    keeps every chunk received; a resume reuses the verified parts, computes the rest.
+
+    ``progress(k)`` gets the number of simulations done so far, also while chunks compute
+    (:mod:`linterp.tuning.progress`): with ``piece``, each chunk is dispatched as tasks of
+    ``piece`` sims, each counted when it finishes (a chunk's part is written once all of
+    its pieces are in); without, ``fn`` gets ``report=`` the chunk's step reporter (for the
+    numpy engine's ``on_step``). Neither changes a bit of the outputs.
     """
     plan, columns = spec.plan, spec.draw_columns
     ck, done = None, {}
@@ -334,42 +341,70 @@ def run_planned(
         ok, _ = ck.scan(expected, columns)
         done = {i: ck.read_part(i, skip=["sim"]) for i in ok}
     count = sum(len(part["cost"]) for part in done.values())
-    if progress and count:
-        progress(count)
-    todo = []
-    for i in range(plan.n_chunks):
-        if i not in done:
-            lo, hi = plan.bounds(i)
-            todo.append((i, f"sims {lo}..{hi - 1}", (spec, lo, hi)))
-    chunks = map_chunks(
-        fn,
-        todo,
-        backend=spec.backend,
-        jobs=spec.jobs,
-        scheduler=spec.scheduler,
-        timeout=getattr(spec, "connect_timeout", 10.0),
-    )
-    try:
-        _collect(chunks, plan, ck, done, count, progress)
-    except BaseException:
-        if ck is not None:  # failed before its first part (no cluster, disk full): no trace
-            ck.discard_if_empty()
-        raise
+    tally = Tally(progress, count) if progress else None
+    with step_reports(tally if piece is None else None, spec.backend) as report:
+        chunks = map_chunks(
+            _run_piece,
+            _tasks(fn, spec, plan, done, piece, report),
+            backend=spec.backend,
+            jobs=spec.jobs,
+            scheduler=spec.scheduler,
+            timeout=getattr(spec, "connect_timeout", 10.0),
+        )
+        try:
+            _collect(chunks, plan, ck, done, tally)
+        except BaseException:
+            if ck is not None:  # failed before its first part (no cluster, disk full): no trace
+                ck.discard_if_empty()
+            raise
     return [done[i] for i in range(plan.n_chunks)], plan
 
 
-def _collect(chunks, plan, ck, done: dict, count: int, progress) -> None:
-    """Take each finished chunk as it arrives: check it, write its part, count it."""
-    for i, part in chunks:
+def _tasks(fn, spec, plan: ChunkPlan, done: dict, piece: int | None, report) -> list:
+    """``(chunk index, label, args)`` of every task: the missing chunks, each whole or in
+    pieces of ``piece`` sims, with the chunk's step reporter when there is one."""
+    todo = []
+    for i in range(plan.n_chunks):
+        if i in done:
+            continue
         lo, hi = plan.bounds(i)
-        if len(part["cost"]) != hi - lo:  # never let a short chunk through
-            raise LinterpError(f"chunk {i} (sims {lo}..{hi - 1}) returned {len(part['cost'])} rows")
-        if ck is not None:
-            ck.write_part(i, _part_table(lo, hi, part))
-        done[i] = part
-        count += hi - lo
-        if progress:
-            progress(count)
+        step = hi - lo if piece is None else piece
+        for a in range(lo, hi, step):
+            b = min(hi, a + step)
+            rep = None if report is None else report(i, hi - lo)
+            todo.append((i, f"sims {a}..{b - 1}", (fn, spec, a, b, rep)))
+    return todo
+
+
+def _run_piece(fn: Callable, spec, lo: int, hi: int, report) -> tuple[int, int, dict]:
+    """One task: ``fn`` on sims ``[lo, hi)`` (a whole chunk or a piece of one)."""
+    out = fn(spec, lo, hi) if report is None else fn(spec, lo, hi, report=report)
+    return lo, hi, out
+
+
+def _collect(chunks, plan, ck, done: dict, tally: Tally | None) -> None:
+    """Take each finished task as it arrives: check it, count it, and once its chunk is
+    whole, write the chunk's part."""
+    pending: dict[int, dict[int, dict]] = {}
+    for i, (a, b, part) in chunks:
+        lo, hi = plan.bounds(i)
+        if len(part["cost"]) != b - a:  # never let a short chunk through
+            raise LinterpError(f"chunk {i} (sims {a}..{b - 1}) returned {len(part['cost'])} rows")
+        got = pending.setdefault(i, {})
+        got[a] = part
+        whole = sum(len(q["cost"]) for q in got.values()) == hi - lo
+        if whole:
+            del pending[i]
+            part = got[lo] if len(got) == 1 else _joined([got[k] for k in sorted(got)])
+            if ck is not None:
+                ck.write_part(i, _part_table(lo, hi, part))
+            done[i] = part
+        if tally is not None:
+            tally.count(i, b - a, chunk_done=whole)
+
+
+def _joined(pieces: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([q[k] for q in pieces]) for k in pieces[0]}
 
 
 def _part_table(lo, hi, part):

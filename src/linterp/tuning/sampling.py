@@ -81,7 +81,9 @@ def draw(spec: RunSpec) -> np.ndarray:
     return draw_rows(spec, 0, spec.n)
 
 
-def run_chunk(spec: RunSpec, draws: np.ndarray, threads: int = 1) -> dict[str, np.ndarray]:
+def run_chunk(
+    spec: RunSpec, draws: np.ndarray, threads: int = 1, report: Callable | None = None
+) -> dict[str, np.ndarray]:
     """Simulate one chunk in costs-only mode; returns gain columns, metrics, diverged_at.
 
     Module-level and pure: it receives everything as arguments, so any backend
@@ -89,6 +91,7 @@ def run_chunk(spec: RunSpec, draws: np.ndarray, threads: int = 1) -> dict[str, n
     (:mod:`linterp.plants.kernel`, ``threads`` numba threads) runs the chunk when it
     covers the controller, plant and reference and :func:`kernel_enabled`; otherwise the
     numpy engine does. Both give the same bits (tests/plants/test_kernel_*.py).
+    ``report`` is the numpy engine's ``on_step`` (progress; it changes no result).
     """
     ctrl = spec.family.build(np.asarray(draws, dtype=float), spec.p, spec.Ts, spec.options)
     res = None
@@ -97,7 +100,7 @@ def run_chunk(spec: RunSpec, draws: np.ndarray, threads: int = 1) -> dict[str, n
 
         res = kernel.run_costs(spec.scenario, ctrl, threads=threads)
     if res is None:
-        sim = spec.scenario.run(ctrl, record=False)
+        sim = spec.scenario.run(ctrl, record=False, on_step=report)
         res = sim.metrics()  # arrays, also for a chunk of one run
         res["diverged_at"] = sim.diverged_at
     out = {name: np.asarray(v, dtype=float).copy() for name, v in ctrl.params().items()}
@@ -107,12 +110,14 @@ def run_chunk(spec: RunSpec, draws: np.ndarray, threads: int = 1) -> dict[str, n
     return out
 
 
-def run_rows(spec: RunSpec, lo: int, hi: int, threads: int = 1) -> dict[str, np.ndarray]:
+def run_rows(
+    spec: RunSpec, lo: int, hi: int, threads: int = 1, report: Callable | None = None
+) -> dict[str, np.ndarray]:
     """Draw sims ``[lo, hi)`` here (in the worker) and simulate them: the draw columns
     followed by :func:`run_chunk`'s."""
     draws = draw_rows(spec, lo, hi)
     out = {name: draws[:, j].copy() for j, name in enumerate(spec.draw_columns)}
-    return out | run_chunk(spec, draws, threads=threads)
+    return out | run_chunk(spec, draws, threads=threads, report=report)
 
 
 def kernel_enabled() -> bool:
@@ -127,17 +132,36 @@ def kernel_enabled() -> bool:
     return kernel.available()
 
 
-def _kernel_threads(spec: RunSpec, draws: np.ndarray) -> int | None:
-    """Numba threads for a local run that the kernel covers (checked on one draw), else
-    None: then such a run uses one process of ``jobs`` threads instead of ``jobs``
-    worker processes (same bits: every row is computed on its own)."""
-    if spec.backend not in ("loky", "threads") or not kernel_enabled():
-        return None
+def _kernel_covers(spec: RunSpec, draws: np.ndarray) -> bool:
+    """True when the compiled kernel runs this spec's chunks (checked on one draw)."""
+    if not kernel_enabled():
+        return False
     from ..plants import kernel
 
     ctrl = spec.family.build(np.asarray(draws[:1], dtype=float), spec.p, spec.Ts, spec.options)
     scen = spec.scenario
-    return spec.jobs if kernel.unsupported(ctrl, scen.run_plant(), scen.reference) is None else None
+    return kernel.unsupported(ctrl, scen.run_plant(), scen.reference) is None
+
+
+def _kernel_threads(spec: RunSpec, draws: np.ndarray) -> int | None:
+    """Numba threads for a local run that the kernel covers (checked on one draw), else
+    None: then such a run uses one process of ``jobs`` threads instead of ``jobs``
+    worker processes (same bits: every row is computed on its own)."""
+    if spec.backend not in ("loky", "threads") or not _kernel_covers(spec, draws):
+        return None
+    return spec.jobs
+
+
+# kernel blocks per thread in one progress piece: two keep every thread busy to the end of
+# a piece (measured on the Table 1 workload: the same sims/s as whole chunks, docs/cli.md)
+PIECE_BLOCKS = 2
+
+
+def _piece_size(threads: int) -> int:
+    """Sims per progress piece of the in-process kernel path."""
+    from ..plants.kernel import BLOCK
+
+    return PIECE_BLOCKS * BLOCK * threads
 
 
 @dataclass
@@ -225,19 +249,27 @@ def run_tune(
 
     ``checkpoint`` writes every finished chunk to a part file and, with ``resume``,
     reuses the verified parts of an interrupted run (the table is the same bit for bit).
-    ``progress(k)`` is called with the number of simulations finished.
+    ``progress(k)`` is called with the number of simulations finished, also while a chunk
+    computes (:mod:`linterp.tuning.progress`; the results are the same without it).
     """
     t0 = time.perf_counter()
     expected = functools.partial(draw_rows, spec)  # the rows a resumed part must hold
-    fn, dispatch, extra = run_rows, spec, {}
-    threads = _kernel_threads(spec, draw_rows(spec, 0, 1))
+    fn, dispatch, extra, piece = run_rows, spec, {}, None
+    first = draw_rows(spec, 0, 1)
+    threads = _kernel_threads(spec, first)
     if threads is not None:
         fn, dispatch = (
             functools.partial(run_rows, threads=threads),
             replace(spec, backend="sequential"),
         )
         extra = {"kernel_threads": threads}
-    parts, plan = run_planned(fn, dispatch, expected, checkpoint=checkpoint, progress=progress)
+    if progress is not None and dispatch.backend == "sequential":
+        # the kernel in this process reports nothing until it returns: count pieces
+        in_kernel = threads is not None or _kernel_covers(spec, first)
+        piece = _piece_size(threads or 1) if in_kernel else None
+    parts, plan = run_planned(
+        fn, dispatch, expected, checkpoint=checkpoint, progress=progress, piece=piece
+    )
     columns = {}
     for k in list(parts[0]):  # one column at a time, each freed from the parts at once
         columns[k] = np.concatenate([q.pop(k) for q in parts])
