@@ -250,7 +250,8 @@ def run_tune(
     ``checkpoint`` writes every finished chunk to a part file and, with ``resume``,
     reuses the verified parts of an interrupted run (the table is the same bit for bit).
     ``progress(k)`` is called with the number of simulations finished, also while a chunk
-    computes (:mod:`linterp.tuning.progress`; the results are the same without it).
+    computes, possibly from a helper thread, never from two at once
+    (:mod:`linterp.tuning.progress`; the results are the same without it).
     """
     t0 = time.perf_counter()
     expected = functools.partial(draw_rows, spec)  # the rows a resumed part must hold
