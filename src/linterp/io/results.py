@@ -55,6 +55,12 @@ __all__ = [
     "write_frame",
     "read_frame",
     "best_from_tuning",
+    "search_stem",
+    "columns_table",
+    "write_columns",
+    "write_history",
+    "history_of_table",
+    "family_of",
 ]
 
 META_KEY = b"linterp"
@@ -129,6 +135,62 @@ def tune_table(result):
     table = pa.table(arrays)
     meta = json.dumps(tune_metadata(result), sort_keys=True).encode()
     return table.replace_schema_metadata({META_KEY: meta})
+
+
+def search_stem(p: int, v_law: str | None, controller: str, method: str = "random",
+                pair: bool = False) -> str:  # fmt: skip
+    """The name of a search's files without ``.parquet``: ``tune_li_lsq_p2`` for the
+    paper's random search (its table is :func:`tune_filename`), ``tune_li_lsq_p2_cmaes``,
+    ``tune_li_lsq_p2_tpe_pair`` (a complex root pair) for the others. Only the random
+    search's table matches the pattern the report reads as Table 1."""
+    stem = f"tune_{tune_tag(v_law, controller)}_p{p}"
+    return stem + ("" if method == "random" else f"_{method}") + ("_pair" if pair else "")
+
+
+def columns_table(cols: dict, meta: dict):
+    """A pyarrow Table of named columns (object arrays as strings), ``meta`` attached."""
+    import pyarrow as pa
+
+    arrays = {
+        k: pa.array(np.asarray(v).tolist(), type=pa.string())
+        if np.asarray(v).dtype == object else pa.array(np.asarray(v))
+        for k, v in cols.items()
+    }  # fmt: skip
+    meta_json = json.dumps(meta, sort_keys=True, default=_json_default).encode()
+    return pa.table(arrays).replace_schema_metadata({META_KEY: meta_json})
+
+
+def write_columns(cols: dict, meta: dict, target: str | Path) -> Path:
+    """Write named columns with ``meta`` as one Parquet file, atomically."""
+    return write_table(columns_table(cols, meta), target)
+
+
+def write_history(cols: dict, meta: dict, target: str | Path) -> Path:
+    """Write a search history (:func:`linterp.tuning.search.history_columns`)."""
+    return write_columns(cols, {**meta, "table": "history"}, target)
+
+
+def history_of_table(path: str | Path, draw_columns: list[str], gain_columns: list[str]) -> dict:
+    """The random search's history, read from its results table: candidate = sim, in
+    order, one batch (the draws do not depend on the costs), best cost so far."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path, columns=["sim", *draw_columns, *gain_columns, "cost"])
+    meta = json.loads(table.schema.metadata[META_KEY])
+    sim = table.column("sim").to_numpy()
+    cost = table.column("cost").to_numpy()
+    cols: dict = {
+        "method": np.full(sim.size, "random", dtype=object),
+        "seed": np.full(sim.size, meta["seed"], dtype=np.int64),
+        "candidate": sim.astype(np.int64),
+        "batch": np.zeros(sim.size, dtype=np.int64),
+        "n_sims": sim.astype(np.int64) + 1,
+    }
+    for c in [*draw_columns, *gain_columns]:
+        cols[c] = table.column(c).to_numpy()
+    cols["cost"] = cost
+    cols["best_so_far"] = np.minimum.accumulate(cost)
+    return cols
 
 
 def created_time() -> str | None:
@@ -232,10 +294,19 @@ def _tune_metadata(path: Path, raw: bytes) -> dict:
     return meta
 
 
-def _expected_columns(meta: dict) -> list[str]:
-    from ..core.families import FAMILIES
+def family_of(meta: dict):
+    """The controller family of a results table's metadata: a built-in family by name, or
+    LI with a complex root pair when its draw columns say so (``--complex-pair``); None
+    for a name that is not built in."""
+    from ..core.families import FAMILIES, LI_PAIR
 
-    fam = FAMILIES.get(meta["controller"])
+    if meta.get("controller") == "li" and "rho" in (meta.get("draw_columns") or []):
+        return LI_PAIR
+    return FAMILIES.get(meta.get("controller"))
+
+
+def _expected_columns(meta: dict) -> list[str]:
+    fam = family_of(meta)
     if fam is None:
         return ["sim", "cost", "status"]
     gains = ["k", *(f"K{j + 1}" for j in range(meta["p"]))] if fam.name == "li" else []
@@ -265,10 +336,11 @@ def check_tune_file(path: str | Path, df, meta: dict, exact_rows: bool = False) 
     if missing:
         raise LinterpError(f"results file '{path}' lacks column(s) {', '.join(missing)}")
     extra_roots = [c for c in df.columns if c[:1] == "r" and c[1:].isdigit()]
-    if meta["controller"] == "li" and len(extra_roots) != meta["p"] + 1:
+    want = sum(c[:1] == "r" and c[1:].isdigit() for c in _expected_columns(meta))
+    if meta["controller"] == "li" and len(extra_roots) != want:
         raise LinterpError(
             f"results file '{path}' has {len(extra_roots)} root columns; p = {meta['p']} "
-            f"needs {meta['p'] + 1}"
+            f"needs {want}"
         )
     for c in (m for m in METRICS if m in df.columns):
         if not pd.api.types.is_float_dtype(df[c].dtype):
