@@ -156,6 +156,32 @@ def test_tune_same_output_for_jobs_1_and_2(tmp_path):
     assert costs[0] == costs[1]
 
 
+def test_tune_bar_moves_inside_a_chunk_and_the_table_is_the_same(tmp_path, monkeypatch):
+    import contextlib
+    import importlib
+
+    tune_cli = importlib.import_module("linterp.cli.tune")  # the module, not the command
+
+    counts, bar = [], tune_cli._progress_bar
+
+    @contextlib.contextmanager
+    def shown(show, description, total):  # the bar as on a terminal, counts recorded
+        with bar(True, description, total) as update:
+            yield lambda k: (counts.append(k), update(k))
+
+    args = ["--p", "2", "--n", 600, "--chunk-size", 600, "--jobs", 1, "--config", TABLE1, *FAST]
+    assert run("tune", *args, "--out", tmp_path / "q", "--quiet").exit_code == 0
+    assert counts == []
+    monkeypatch.setattr(tune_cli, "_progress_bar", shown)
+    monkeypatch.setattr("linterp.tuning.progress.REPORT_INTERVAL", 0.0)  # numpy engine
+    res = run("tune", *args, "--out", tmp_path / "bar")
+    assert res.exit_code == 0, res.output
+    assert counts[-1] == 600 and counts == sorted(set(counts)), counts
+    assert len([k for k in counts if k < 600]) >= 3, counts  # one chunk, several counts
+    name = "tune_li_lsq_p2.parquet"
+    assert (tmp_path / "bar" / name).read_bytes() == (tmp_path / "q" / name).read_bytes()
+
+
 def test_simulate(tmp_path):
     out, plot = tmp_path / "run.parquet", tmp_path / "run.png"
     res = run("simulate", "--p", 1, "--roots", "0.9,0.92", "--config", TABLE1, "--out", out,
@@ -285,6 +311,21 @@ def test_configs_lists_the_packaged_scenarios_and_the_reference():
     assert "configs/table1.toml" in res.stdout and "table1" in res.stdout
     assert "configs/mujoco.toml" in res.stdout
     assert "| `tuning.n` |" in res.stdout
+
+
+def test_configs_lists_the_scenario_sets_and_how_to_use_them():
+    from linterp.scenario.sets import load_scenario_set, packaged_sets
+
+    out = run("configs", "--no-reference").stdout
+    names = packaged_sets()
+    assert {"nominal", "offset", "robust"} <= set(names)
+    section = out[out.index("scenario sets") :]
+    for name in names:  # each set on its own line, with its one-line description
+        line = f"  {name:<10} {load_scenario_set(name).description}"
+        assert line in section.splitlines(), section
+    assert "linterp tune --p 2 --scenario-set NAME" in section
+    assert "--scenario-set" in run("tune", "--help").stdout  # the option it names exists
+    assert "| `tuning.n` |" not in out  # --no-reference leaves the reference out
 
 
 def test_simulate_from_a_tuning_table_and_plot_a_saved_run(tmp_path):

@@ -233,3 +233,26 @@ def test_the_streamed_history_is_the_whole_table_history(tmp_path, monkeypatch, 
         assert streamed.read_bytes() == whole.read_bytes()
     else:  # the running minimum carried across row groups
         assert pq.ParquetFile(streamed).metadata.num_row_groups == 5
+
+
+@pytest.mark.parametrize("engine", ["kernel pieces", "numpy step reports"])
+def test_a_streamed_run_counting_inside_chunks_writes_the_same_bytes(tmp_path, monkeypatch, engine):
+    import linterp.tuning.progress as progress_mod
+    from linterp.plants import kernel
+
+    if engine == "kernel pieces" and not kernel.available():
+        pytest.skip("needs the compiled kernel (numba)")
+    if engine == "numpy step reports":
+        monkeypatch.setenv("LINTERP_KERNEL", "0")
+        monkeypatch.setattr(progress_mod, "REPORT_INTERVAL", 0.0)
+    spec = _spec(p=2, n=600, chunk_size=300)
+    counts = []
+    ck = CheckpointRequest(tmp_path / "ck")
+    a, with_bar = stream.stream_tune(spec, tmp_path / "bar", checkpoint=ck, progress=counts.append)
+    b, plain = stream.stream_tune(spec, tmp_path / "plain")
+    memory = write_tune(run_tune(spec), tmp_path / "memory")
+    assert a.read_bytes() == b.read_bytes() == memory.read_bytes()
+    assert (with_bar.best, with_bar.median) == (plain.best, plain.median)
+    assert counts[-1] == spec.n and counts == sorted(set(counts)), counts
+    assert len([k for k in counts if k % 300]) >= 3, counts  # counts between chunk ends
+    assert len(list(ck.directory.glob("part-*.parquet"))) == 2  # parts stay per chunk
