@@ -1,8 +1,9 @@
 """Search methods against the paper's random search, on budget (docs/optimisers.md).
 
 For every case and method, ``--seeds`` independent searches (seeds 0..S−1). The target
-of a case is the median over seeds of the best cost random search finds with 1000
-draws; a search *reaches* it when its best cost is within 1 % of it (≤ 1.01 × target).
+of seed s is the best cost random search finds with 1000 draws at seed s (on a scenario
+set the seed draws the scenarios too); a search at seed s *reaches* it when its best cost
+is within 1 % of it (≤ 1.01 × target).
 Reported per method: the median number of simulations used to reach it (a seed that
 never does counts as +inf, so a median above the budget reads "not reached"), the
 number of seeds that did not reach it, and the median final best cost.
@@ -59,7 +60,11 @@ def _merge_runs(hist: pd.DataFrame, runs: Path, cases, methods) -> pd.DataFrame:
     runs.mkdir(parents=True, exist_ok=True)
     if hist.empty:  # --methods none: merge only
         cases, methods = [], ["merge"]
-    tag = "_".join(f"{c['name']}-{c['controller']}-p{c['p']}" for c in cases) + "_" + "-".join(methods)
+    tag = (
+        "_".join(f"{c['name']}-{c['controller']}-p{c['p']}" for c in cases)
+        + "_"
+        + "-".join(methods)
+    )
     if not hist.empty:
         n = len(list(runs.glob("*.parquet")))
         write_frame(hist, {"cases": tag}, runs / f"{n:02d}_{tag}.parquet")
@@ -76,31 +81,53 @@ def _merge_runs(hist: pd.DataFrame, runs: Path, cases, methods) -> pd.DataFrame:
 
 
 def _summary(hist: pd.DataFrame, random_budget: int) -> list[dict]:
+    """Per case and method: simulations to reach 1.01 × the target, seed by seed. The
+    target of seed s is the best cost random search finds with ``random_budget`` draws
+    at seed s: on a scenario set the seed also draws the S scenarios, so each seed is its
+    own objective and a method is compared with random search on the same scenarios."""
     rows = []
     for (case, ctrl, p), g in hist.groupby(["case", "controller", "p"], sort=False):
         rnd = g[(g["method"] == "random") & (g["candidate"] == random_budget - 1)]
-        target = float(np.median(rnd["best_so_far"]))
+        targets = dict(zip(rnd["seed"], rnd["best_so_far"], strict=True))
         for method in METHODS:
             h = g[g["method"] == method]
             if h.empty:
                 continue
-            reach = np.array(list(sims_to_reach(h, 1.01 * target).values()))
+            reach = np.array([
+                sims_to_reach(hs, 1.01 * targets[seed]).get(seed, np.nan)
+                if np.isfinite(targets[seed]) else np.nan
+                for seed, hs in h.groupby("seed")
+            ])  # fmt: skip
             finals = h.groupby("seed")["best_so_far"].min().to_numpy()
-            med = float(np.median(np.where(np.isnan(reach), np.inf, reach)))
+            seeds = sorted(set(h["seed"]))
+            no_target = [s for s in seeds if not np.isfinite(targets[s])]
+            # a seed where random search found nothing feasible has no target: such a
+            # seed counts as reached by a method that did find a feasible candidate
+            found = {s: bool(np.isfinite(h[h["seed"] == s]["best_so_far"].min())) for s in seeds}
+            reach = np.array(
+                [np.nan if s in no_target else r for s, r in zip(seeds, reach, strict=True)]
+            )
+            has = np.array([s not in no_target for s in seeds])  # the median is over these
+            med = float(np.median(np.where(np.isnan(reach[has]), np.inf, reach[has])))
             rows.append({
                 "case": case, "controller": ctrl, "p": int(p), "method": method,
-                "target": target, "budget_sims": int(h["n_sims"].max()),
-                "median_sims_to_1pct": med, "not_reached": int(np.isnan(reach).sum()),
-                "seeds": int(reach.size), "median_final_best": float(np.median(finals)),
+                "target": float(np.median(list(targets.values()))),
+                "budget_sims": int(h["n_sims"].max()),
+                "median_sims_to_1pct": med,
+                "not_reached": int(np.isnan(reach).sum()) - len(no_target),
+                "no_target": len(no_target),
+                "feasible_where_random_found_none": sum(found[s] for s in no_target),
+                "seeds": int(has.sum()), "median_final_best": float(np.median(finals)),
+                "sims_to_1pct": [None if np.isnan(v) else int(v) for v in reach],
             })  # fmt: skip
     return rows
 
 
 def _markdown(rows: list[dict]) -> str:
     lines = [
-        "| case | controller | p | method | target | budget (sims) | median sims to ≤ 1.01·target "
-        "| seeds not reaching it | median final best |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| case | controller | p | method | median target | budget (sims) | median sims to ≤ 1.01·target "
+        "| seeds not reaching it | seeds without a target | median final best |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         med = r["median_sims_to_1pct"]
@@ -108,6 +135,7 @@ def _markdown(rows: list[dict]) -> str:
         lines.append(
             f"| {r['case']} | {r['controller']} | {r['p']} | {r['method']} | {r['target']:.5g} "
             f"| {r['budget_sims']} | {med} | {r['not_reached']}/{r['seeds']} "
+            f"| {r['no_target']} ({r['feasible_where_random_found_none']} found feasible) "
             f"| {r['median_final_best']:.5g} |"
         )
     return "\n".join(lines) + "\n"

@@ -126,7 +126,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/optimum"))
     ap.add_argument("--seeds", type=int, default=5)
-    ap.add_argument("--budget", type=int, default=600)
+    ap.add_argument("--budget", type=int, default=1500)
     ap.add_argument("--robust-seeds", type=int, default=3)
     ap.add_argument("--robust-budget", type=int, default=300)
     ap.add_argument("--jobs", type=int, default=2)
@@ -146,7 +146,9 @@ def main() -> None:
         return
     t0, opt = time.perf_counter(), {}
     for case in ("table1", "robust"):
-        seeds, budget = (a.seeds, a.budget) if case == "table1" else (a.robust_seeds, a.robust_budget)
+        seeds, budget = (
+            (a.seeds, a.budget) if case == "table1" else (a.robust_seeds, a.robust_budget)
+        )
         for box in ("paper", "open"):
             for p in (0, 1, 2):
                 opt[(case, box, p)] = _best(case, box, p, seeds, budget, a.jobs)
