@@ -112,7 +112,7 @@ def _tune_costs(out: Path) -> np.ndarray:
 
     return np.concatenate(
         [
-            pq.read_table(out / f"tune_p{p}.parquet", columns=["cost"])["cost"].to_numpy()
+            pq.read_table(out / f"tune_li_lsq_p{p}.parquet", columns=["cost"])["cost"].to_numpy()
             for p in (0, 1, 2)
         ]
     )
@@ -304,7 +304,8 @@ def main() -> None:
     only = set(args.only.replace(" ", "").split(","))
     import numba
 
-    from linterp.plants import kernel, tuning
+    from linterp import tuning
+    from linterp.plants import kernel
     from linterp.scenario.config import load_config
 
     if not kernel.available():

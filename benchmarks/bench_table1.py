@@ -74,9 +74,9 @@ def _rss_mb(field: str = "VmRSS") -> float:
 def _backend_in_use() -> str:
     if os.environ.get("LINTERP_NUMBA", "1") == "0":
         return "numpy"  # decided without importing numba (it would inflate peak RSS)
-    from linterp import plants
+    from linterp.plants import pioneer
 
-    return "numpy" if plants._numba_kernel() is None else "numba"
+    return "numpy" if pioneer._numba_kernel() is None else "numba"
 
 
 def _cpu_with_children() -> float:
@@ -149,7 +149,8 @@ def child_scalar(runs: int) -> dict:
     from linterp.core.gains import gains_from_roots
     from linterp.scenario import Scenario
     from linterp.scenario.config import load_config
-    from linterp.tuning import draw
+    from linterp.tuning.sampling import draw_rows
+    from linterp.tuning.spec import resolve_run
 
     cfg = load_config(CONFIG)
     sc = Scenario.from_config(cfg)
@@ -160,7 +161,7 @@ def child_scalar(runs: int) -> dict:
     xr, yr = sc.reference.x.tolist(), sc.reference.y.tolist()
     out = {"runs_per_p": runs, "costs": {}, "time_s": {}, "cpu_s": {}}
     for p in PS:
-        roots = draw(cfg, p, runs, cfg.get("tuning.seed"))
+        roots = draw_rows(resolve_run(cfg, p, jobs=1), 0, runs)  # tuning's own first rows
         k, K = gains_from_roots(roots, sc.Ts)
         t0 = time.perf_counter()
         c0 = time.process_time()
