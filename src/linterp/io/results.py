@@ -258,18 +258,23 @@ def write_tune(result, directory: str | Path, filename: str | None = None) -> Pa
     return write_table(tune_table(result), d / name)
 
 
+def _open_parquet(path: Path, opener):
+    """``opener(path)`` (pq.read_table, pq.ParquetFile) with its failures as one line."""
+    try:
+        return opener(path)
+    except FileNotFoundError:
+        raise LinterpError(f"results file '{path}' does not exist") from None
+    except Exception as exc:  # pyarrow raises several types for a corrupt file
+        raise LinterpError(f"results file '{path}' is not a readable Parquet file: {exc}") from None
+
+
 def read_tune(path: str | Path, exact_rows: bool = False):
     """(DataFrame, metadata dict) of a tuning results file, checked by
     :func:`check_tune_file` when its name is a tuning table's."""
     import pyarrow.parquet as pq
 
     path = Path(path)
-    try:
-        table = pq.read_table(path)
-    except FileNotFoundError:
-        raise LinterpError(f"results file '{path}' does not exist") from None
-    except Exception as exc:  # pyarrow raises several types for a corrupt file
-        raise LinterpError(f"results file '{path}' is not a readable Parquet file: {exc}") from None
+    table = _open_parquet(path, pq.read_table)
     raw = (table.schema.metadata or {}).get(META_KEY)
     if raw is None:
         raise LinterpError(f"results file '{path}' has no linterp metadata")
@@ -286,12 +291,7 @@ def read_tune_meta(path: str | Path) -> tuple[dict, int, list[str]]:
     import pyarrow.parquet as pq
 
     path = Path(path)
-    try:
-        info = pq.ParquetFile(path)
-    except FileNotFoundError:
-        raise LinterpError(f"results file '{path}' does not exist") from None
-    except Exception as exc:  # pyarrow raises several types for a corrupt file
-        raise LinterpError(f"results file '{path}' is not a readable Parquet file: {exc}") from None
+    info = _open_parquet(path, pq.ParquetFile)
     schema = info.schema_arrow
     raw = (schema.metadata or {}).get(META_KEY)
     if raw is None:
