@@ -264,3 +264,37 @@ def test_ctrl_c_on_a_dask_run_then_resume_on_loky(tmp_path, cluster):
     ta = pq.read_table(tmp_path / "a" / "tune_li_lsq_p1.parquet").replace_schema_metadata(None)
     tb = pq.read_table(tmp_path / "b" / "tune_li_lsq_p1.parquet").replace_schema_metadata(None)
     assert ta.equals(tb)
+
+
+_TRACKER_SCRIPT = """
+import sys
+if sys.argv[1] == "linterp":
+    from linterp.tuning.backends import map_chunks
+    print(sorted(map_chunks(abs, [(0, "a", (-1,)), (1, "b", (-2,))], backend="loky", jobs=2)))
+else:
+    from joblib.externals.loky import get_reusable_executor
+    print(list(get_reusable_executor(max_workers=2).map(abs, [-1, -2])))
+from joblib.externals.loky.backend import resource_tracker
+resource_tracker.register("/loky-test-already-gone", "semlock")  # a lost UNREGISTER
+"""
+
+
+@pytest.mark.parametrize("via", ["linterp", "plain-loky"])
+def test_loky_resource_tracker_notices_stay_off_stderr(via):
+    # A Ctrl-C during loky's teardown can lose one UNREGISTER message; the tracker then
+    # warns at exit about a semaphore that no longer exists. Reproduced here on purpose:
+    # plain loky prints the two warnings, a run through map_chunks prints nothing.
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    r = subprocess.run(
+        [sys.executable, "-c", _TRACKER_SCRIPT, via],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    if via == "linterp":
+        assert r.stdout.strip() == "[(0, 1), (1, 2)]"
+        assert r.stderr == ""
+    else:  # the control: without the filter the notice reaches the user's terminal
+        assert "leaked semlock" in r.stderr and "FileNotFoundError" in r.stderr

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+import sys
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
@@ -110,6 +111,19 @@ def worker_versions() -> dict[str, str]:
     from .._version import __version__
 
     return {"linterp": __version__, "numpy": numpy.__version__}
+
+
+# loky's resource tracker is a helper process that writes to our stderr. When a Ctrl-C
+# lands while loky tears its queues down, it can warn at exit that a semaphore "leaked",
+# then that unlinking it failed with FileNotFoundError: the semaphore is already gone,
+# and the tracker removes whatever is left either way. The notice would only break the
+# one-line interrupt message. The tracker takes its -W options from ours when it starts.
+QUIET_TRACKER = "ignore:resource_tracker:UserWarning"
+
+
+def _quiet_resource_tracker() -> None:
+    if QUIET_TRACKER not in sys.warnoptions:
+        sys.warnoptions.append(QUIET_TRACKER)
 
 
 _GUARDED: set[int] = set()  # worker processes already tied to their parent
@@ -281,6 +295,8 @@ def map_chunks(
 
     check_backend(backend, jobs, scheduler)
     parent = os.getpid() if backend == "loky" else None
+    if backend == "loky":
+        _quiet_resource_tracker()
     tasks = [joblib.delayed(_call_chunk)(fn, i, label, args, parent) for i, label, args in chunks]
     if not tasks:
         return
