@@ -2,8 +2,9 @@
 
 Every backend runs the same module-level chunk function on the same arguments; the
 parent has drawn every random number before dispatch, so the backend and the number of
-workers change only the wall time, never a bit of the results. joblib does the
-dispatching for all three (``loky``, ``threading`` and joblib's own Dask backend), so
+workers change only the wall time, never a bit of the results. ``sequential`` is a plain
+loop in this process (nothing to import or start); joblib does the dispatching for the
+other three (``loky``, ``threading`` and joblib's own Dask backend), so
 there is no home-made scheduler here: the Dask path is ``joblib.parallel_config(
 backend="dask")`` inside a ``distributed.Client`` connected to the given scheduler.
 
@@ -291,9 +292,13 @@ def map_chunks(
     ``threads``; with ``dask`` the cluster's workers decide, and ``timeout`` bounds, in
     seconds, the wait for the scheduler's answer and for its first worker.
     """
+    check_backend(backend, jobs, scheduler)
+    if backend == "sequential":  # this process, in order: no dispatcher to import or start
+        for i, label, args in chunks:
+            yield _call_chunk(fn, i, label, args)
+        return
     import joblib
 
-    check_backend(backend, jobs, scheduler)
     parent = os.getpid() if backend == "loky" else None
     if backend == "loky":
         _quiet_resource_tracker()
@@ -310,7 +315,7 @@ def map_chunks(
             )
             parallel = joblib.Parallel(return_as="generator_unordered")
         else:
-            n_jobs = 1 if backend == "sequential" else min(local_workers(backend, jobs), len(tasks))
+            n_jobs = min(local_workers(backend, jobs), len(tasks))
             parallel = joblib.Parallel(
                 n_jobs=n_jobs, backend=BACKENDS[backend], return_as="generator_unordered"
             )
