@@ -12,14 +12,16 @@ a. whole process: ``linterp tune --p 0,1,2 --n 1000 --jobs 2`` (start-up, import
 b. throughput, p = 2, n = 1e5, costs-only, ``tuning.tune(..., jobs=2)`` in a warm process,
    against the C program on one core for the same n;
 c. the same with jobs = 1 against jobs = 2 (the scaling of the numba threads);
-d. peak resident memory (VmHWM) of a process running (b) at n = 1e6 against n = 1e5.
+d. peak resident memory of the ``linterp tune`` command (costs-only, the table streamed to
+   Parquet; parent and workers) at n = 1e6 against n = 1e5, on the Table 1 scenario cut
+   to ``--memory-steps`` samples (20) so that the table, not the horizon, is measured.
 
 The machine's load average is recorded at the start of every measurement (the machine
 may be shared). Without ``cc`` the C comparisons are skipped and the report says so.
 Writes results/bench_kernel.json and docs/performance-kernel.md's table of numbers.
 
 Usage: PYTHONPATH=src python benchmarks/bench_kernel.py [--runs 5] [--only a,b,c,d]
-       [--n-throughput 100000] [--n-memory 1000000] [--out results/bench_kernel.json]
+       [--n-throughput 100000] [--n-memory 100000,1000000] [--memory-steps 20] [--out results/bench_kernel.json]
 """
 
 from __future__ import annotations
@@ -186,42 +188,22 @@ def bench_throughput(exe, tmp: Path, n: int, runs: int) -> dict:
     return out
 
 
-def _rss_mb(field: str) -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith(field + ":"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+def bench_memory(sizes: list[int], runs: int, steps: int) -> dict:
+    """(d) peak memory of the ``linterp tune`` command, costs-only, the table streamed to
+    Parquet: one fresh process per run (bench_memory.one_run, parent and workers), the
+    Table 1 scenario cut to ``steps`` samples so that the table is what is measured."""
+    from bench_memory import one_run
 
-
-def child_memory(n: int) -> None:
-    """One process: warm up, then tune p = 2 costs-only at n with jobs 2; print JSON."""
-    from linterp import tuning
-    from linterp.scenario.config import load_config
-
-    cfg = load_config(CONFIG)
-    tuning.tune(cfg, 2, n=100, jobs=2)
-    base = _rss_mb("VmRSS")
-    res = tuning.tune(cfg, 2, n=n, jobs=2)
-    table = sum(v.nbytes for v in res.columns.values()) + res.draws.nbytes
-    print(json.dumps({"n": n, "base_mb": base, "peak_mb": _rss_mb("VmHWM"),
-                      "table_mb": table / 2**20, "wall_s": res.wall_time}))  # fmt: skip
-
-
-def bench_memory(sizes: list[int], runs: int) -> dict:
-    """(d) peak memory of a costs-only tuning at each size, one fresh process per run."""
     out = {}
     for n in sizes:
         rows, loads = [], []
         for _ in range(runs):
             loads.append(_load())
-            cmd = [sys.executable, str(Path(__file__).resolve()), "--child-memory", str(n)]
-            res = subprocess.run(cmd, env=_env(), check=True, capture_output=True, text=True)
-            rows.append(json.loads(res.stdout.strip().splitlines()[-1]))
+            rows.append(one_run(n, steps, 2, []))
         out[str(n)] = {
-            "peak_mb": _stats([r["peak_mb"] for r in rows]),
-            "above_start_mb": _stats([r["peak_mb"] - r["base_mb"] for r in rows]),
-            "result_table_mb": rows[0]["table_mb"],
+            "peak_mb": _stats([r["peak_rss_mb"] for r in rows]),
+            "file_mb": rows[0]["file_mb"],
+            "steps": steps,
             "wall_s": _stats([r["wall_s"] for r in rows]),
             "load_at_start": loads,
         }
@@ -265,9 +247,9 @@ def markdown(res: dict) -> str:
     if d:
         for n, m in d.items():
             lines.append(
-                f"| (d) peak RSS, costs-only, n = {int(n):,} | {_fmt(m['peak_mb'], 'MB')}; "
-                f"above the warm start {_fmt(m['above_start_mb'], 'MB')}; result table "
-                f"{m['result_table_mb']:.1f} MB | | | | {m['load_at_start']} |"
+                f"| (d) peak RSS, `linterp tune --p 0 --n {int(n):,} --jobs 2`, costs-only, "
+                f"{m['steps']} steps | {_fmt(m['peak_mb'], 'MB')}; Parquet file "
+                f"{m['file_mb']:.1f} MB | | | flat in n | {m['load_at_start']} |"
             )
     if a:
         lines += ["", f"First run with an empty numba cache (compilation included): "
@@ -297,10 +279,8 @@ def main() -> None:
     ap.add_argument("--memory-runs", type=int, default=None, help="default: --runs")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench_kernel.json")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance-kernel.md")
-    ap.add_argument("--child-memory", type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--memory-steps", type=int, default=20)
     args = ap.parse_args()
-    if args.child_memory:
-        return child_memory(args.child_memory)
     only = set(args.only.replace(" ", "").split(","))
     import numba
 
@@ -342,7 +322,7 @@ def main() -> None:
             res["throughput"] = bench_throughput(exe, tmp, args.n_throughput, args.runs)
         if "d" in only:
             sizes = [int(s) for s in args.n_memory.split(",")]
-            res["memory"] = bench_memory(sizes, args.memory_runs or args.runs)
+            res["memory"] = bench_memory(sizes, args.memory_runs or args.runs, args.memory_steps)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp_out = args.out.with_suffix(".json.tmp")
     tmp_out.write_text(json.dumps(res, indent=2) + "\n")

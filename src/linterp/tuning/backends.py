@@ -122,7 +122,8 @@ def worker_versions() -> dict[str, str]:
 QUIET_TRACKER = "ignore:resource_tracker:UserWarning"
 
 
-def _quiet_resource_tracker() -> None:
+def quiet_resource_tracker() -> None:
+    """Keep loky's resource tracker, when it starts after this call, from warning on stderr."""
     if QUIET_TRACKER not in sys.warnoptions:
         sys.warnoptions.append(QUIET_TRACKER)
 
@@ -301,7 +302,7 @@ def map_chunks(
 
     parent = os.getpid() if backend == "loky" else None
     if backend == "loky":
-        _quiet_resource_tracker()
+        quiet_resource_tracker()
     tasks = [joblib.delayed(_call_chunk)(fn, i, label, args, parent) for i, label, args in chunks]
     if not tasks:
         return

@@ -35,7 +35,7 @@ from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Pioneer
 from ..scenario.config import config_from_dict
 from ..scenario.sets import TUNING_STREAM, ScenarioSet
-from .backends import BACKENDS
+from .backends import BACKENDS, quiet_resource_tracker
 
 __all__ = [
     "METRIC_COLUMNS",
@@ -370,6 +370,17 @@ def robust_objective(C: np.ndarray, obj: Objective, feasible: np.ndarray) -> np.
     return out
 
 
+def _run_blocks(tasks: list[tuple], jobs: int, backend: str) -> list[dict]:
+    """The blocks' results in order: here, or on joblib's workers."""
+    if jobs == 1 or len(tasks) == 1 or backend == "sequential":
+        return [_block_task(*t) for t in tasks]
+    from joblib import Parallel, delayed
+
+    if backend == "loky":
+        quiet_resource_tracker()
+    return Parallel(n_jobs=jobs, backend=BACKENDS[backend])(delayed(_block_task)(*t) for t in tasks)
+
+
 def evaluate(
     sset: ScenarioSet,
     controller: str,
@@ -408,14 +419,7 @@ def evaluate(
     chunk = chunk_size or max(1, 2048 // n_scenarios)
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
              for a in range(0, n, chunk)]  # fmt: skip
-    if jobs == 1 or len(tasks) == 1 or backend == "sequential":
-        parts = [_block_task(*t) for t in tasks]
-    else:
-        from joblib import Parallel, delayed
-
-        parts = Parallel(n_jobs=jobs, backend=BACKENDS[backend])(
-            delayed(_block_task)(*t) for t in tasks
-        )
+    parts = _run_blocks(tasks, jobs, backend)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
     gains = [k for k in parts[0] if k not in METRIC_COLUMNS]
     long = {
