@@ -162,17 +162,17 @@ def test_tune_bar_moves_inside_a_chunk_and_the_table_is_the_same(tmp_path, monke
 
     tune_cli = importlib.import_module("linterp.cli.tune")  # the module, not the command
 
-    counts, bar = [], tune_cli._progress_bar
+    counts, bar = [], tune_cli.progress_bar
 
     @contextlib.contextmanager
-    def shown(show, description, total):  # the bar as on a terminal, counts recorded
-        with bar(True, description, total) as update:
+    def shown(show, description, total, unit="sims"):  # as on a terminal, counts recorded
+        with bar(True, description, total, unit) as update:
             yield lambda k: (counts.append(k), update(k))
 
     args = ["--p", "2", "--n", 600, "--chunk-size", 600, "--jobs", 1, "--config", TABLE1, *FAST]
     assert run("tune", *args, "--out", tmp_path / "q", "--quiet").exit_code == 0
     assert counts == []
-    monkeypatch.setattr(tune_cli, "_progress_bar", shown)
+    monkeypatch.setattr(tune_cli, "progress_bar", shown)
     monkeypatch.setattr("linterp.tuning.progress.REPORT_INTERVAL", 0.0)  # numpy engine
     res = run("tune", *args, "--out", tmp_path / "bar")
     assert res.exit_code == 0, res.output

@@ -161,3 +161,23 @@ def test_cli_bad_input_is_one_line_and_creates_nothing(tmp_path, command, extra,
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and fragment in lines[0], res.stderr
     assert not out.exists()
+
+
+def test_the_summary_counts_the_memory_of_running_loky_workers(tmp_path):
+    # loky keeps its workers alive after the run, so rusage alone reported "workers 0 MB";
+    # a fresh process, so that no earlier child of the test run is counted
+    import os
+    import subprocess
+    import sys
+
+    sset = _tiny_set(tmp_path)
+    args = ["tune", "--p", "1", "--n", "8", "--chunk-size", "2", "--n-scenarios", "2",
+            "--scenario-set", str(sset), "--out", str(tmp_path), "--jobs", "2", "--quiet"]  # fmt: skip
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
+    res = subprocess.run([sys.executable, "-m", "linterp", *args], capture_output=True,
+                         text=True, env=env, timeout=300)  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    _, meta = read_tune(tmp_path / "tune_tiny_li_p1_candidates.parquet")
+    workers = meta["peak_memory_mb"]["children"]
+    assert workers > 20, meta["peak_memory_mb"]  # a worker imports numpy and linterp
+    assert f"(workers {workers:.0f} MB)" in res.stdout

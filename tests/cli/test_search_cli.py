@@ -128,3 +128,34 @@ def test_simulate_and_validate_read_a_pair_table_as_its_own_controller(tmp_path)
     assert res.exit_code == 0, res.output
     summary = json.loads((tmp_path / "v" / "validate_tune_li_lsq_p2_sobol_pair.json").read_text())
     np.testing.assert_allclose(summary["gains"]["K2"], df["K2"][b], rtol=1e-15)
+
+
+def test_searches_and_scenario_sets_draw_a_bar_that_counts_candidates(tmp_path, monkeypatch):
+    import contextlib
+    import importlib
+
+    real, counts = importlib.import_module("linterp.cli._progress").progress_bar, {}
+
+    @contextlib.contextmanager
+    def shown(show, description, total, unit="sims"):  # the real bar, counts recorded
+        seen = counts.setdefault((description, total, unit, show), [])
+        with real(show, description, total, unit) as update:
+            yield None if update is None else (lambda k: (seen.append(k), update(k)))
+
+    for module in ("linterp.cli.search", "linterp.cli.robust"):
+        monkeypatch.setattr(importlib.import_module(module), "progress_bar", shown)
+    tune_cli = importlib.import_module("linterp.cli.tune")  # the module, not the command
+    monkeypatch.setattr(tune_cli, "_shows", lambda quiet: not quiet)  # as on a terminal
+    res = tune(tmp_path / "a", "--method", "cmaes", "--budget", "24")  # SMALL has --quiet
+    assert res.exit_code == 0 and counts == {("p=1 cmaes", 24, "sims", False): []}
+    args = ["tune", "--p", "1", "--set", "simulation.n_steps=60", "--config", str(TABLE1)]
+    res = runner.invoke(app, [*args, "--method", "cmaes", "--budget", "24", "--out",
+                              str(tmp_path / "b")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    single = counts[("p=1 cmaes", 24, "sims", True)]
+    assert single[-1] == 24 and single == sorted(set(single)) and len(single) > 1, single
+    res = runner.invoke(app, ["tune", "--p", "1", "--n", "7", "--chunk-size", "2",
+                              "--scenario-set", "nominal", "--n-scenarios", "2",
+                              "--out", str(tmp_path / "c")])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert counts[("p=1 random", 7, "candidates", True)] == [2, 4, 6, 7]  # chunk by chunk

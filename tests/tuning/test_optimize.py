@@ -224,3 +224,16 @@ def test_the_graded_penalty_leads_the_search_into_a_small_feasible_corner(method
     flat = [optimise(method, space, lambda x: corner(x, False), 150,
                      method_seed(seed, 0, 2, method)) for seed in range(3)]  # fmt: skip
     assert not any(np.isfinite(tr.cost).any() for tr in flat)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_progress_hears_each_batch_and_the_history_is_the_same(method):
+    space = search_space(LI, 2, {"roots": ROOT_BOXES["paper"]})
+    rows = _draw_rows_uniform(space, 5)
+    bowl, counts = _bowl(np.array([0.9, 0.91, 0.95])), []
+    a = optimise(method, space, bowl, 50, method_seed(1, 2, 0, method), rows=rows)
+    b = optimise(method, space, bowl, 50, method_seed(1, 2, 0, method),
+                 rows=_draw_rows_uniform(space, 5), progress=counts.append)  # fmt: skip
+    assert counts[-1] == 50 and counts == sorted(set(counts))
+    assert len(counts) == len(set(b.batch.tolist()))  # one report per batch
+    assert a.draws.tobytes() == b.draws.tobytes() and a.cost.tobytes() == b.cost.tobytes()

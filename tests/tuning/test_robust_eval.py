@@ -119,3 +119,16 @@ def test_an_evaluation_too_large_for_memory_is_refused_with_its_size():
     assert exc.value.param == "n_scenarios"
     with pytest.raises(LinterpError, match="n_scenarios must be an integer >= 1"):
         check_scenario_memory(sset, 2, 0)
+
+
+@pytest.mark.parametrize("backend", ["sequential", "threads"])
+def test_progress_counts_the_candidates_as_chunks_finish_and_changes_nothing(backend):
+    sset = _short("robust", 5.0)
+    draws = _draw(CFG, 1, 7, 3)
+    counts = []
+    kw = dict(n_scenarios=2, seed=1, chunk_size=2, jobs=2, backend=backend)
+    a = evaluate(sset, "li", 1, draws, CFG, **kw)
+    b = evaluate(sset, "li", 1, draws, CFG, progress=counts.append, **kw)
+    assert counts == [2, 4, 6, 7]  # chunks of 2 candidates, in order, the last one short
+    for k, v in a.columns.items():
+        np.testing.assert_array_equal(v, b.columns[k], err_msg=k)

@@ -21,6 +21,7 @@ import numpy as np
 import typer
 
 from ..errors import LinterpError
+from ._progress import progress_bar
 
 __all__ = [
     "robust_tune",
@@ -62,14 +63,35 @@ MaxSatOpt = Annotated[
 
 
 def peak_memory_mb() -> dict:
-    """Peak resident memory (MB) of this process and of its finished worker processes."""
+    """Peak resident memory (MB) of this process, and the largest of its worker processes:
+    finished ones (rusage) and, on Linux, running ones (loky keeps its workers alive, and
+    rusage counts a child only once it has been waited for)."""
     import resource  # POSIX only: imported on call, so the CLI itself imports anywhere
 
     scale = 1 / 1024 if sys.platform != "darwin" else 1 / 2**20
+    finished = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * scale
     return {
         "self": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * scale, 1),
-        "children": round(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * scale, 1),
+        "children": round(max(finished, _running_children_peak_mb()), 1),
     }
+
+
+def _running_children_peak_mb() -> float:
+    peak = 0.0
+    for task in Path("/proc/self/task").glob("*"):  # absent off Linux: 0
+        try:
+            kids = (task / "children").read_text().split()
+        except OSError:
+            continue
+        for pid in kids:
+            try:
+                status = Path(f"/proc/{pid}/status").read_text()
+            except OSError:  # it ended meanwhile
+                continue
+            for line in status.splitlines():
+                if line.startswith("VmHWM:"):
+                    peak = max(peak, int(line.split()[1]) / 1024)
+    return peak
 
 
 def _fmt_gains(row, cols) -> str:
@@ -89,7 +111,7 @@ def _check_robust_run(overrides: dict, resume: bool, n_scenarios: int) -> None:
 
 def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, objective, cost,
                 reach_distance, antiwindup, max_saturated_share, out, method="random",
-                pair=False, overwrite=False):  # fmt: skip
+                pair=False, overwrite=False, show=False):  # fmt: skip
     """The ``tune --scenario-set`` path: candidates × scenarios per p, three tables per p.
 
     ``overrides`` are ``tune``'s run options (n, seed, v_law, controller, jobs,
@@ -124,14 +146,17 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
     out_dir = ensure_writable_dir(out)
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
                      reach_distance=reach_distance, options=options,
-                     max_saturated_share=max_saturated_share)  # fmt: skip
+                     max_saturated_share=max_saturated_share,
+                     chunk_size=overrides.get("chunk_size"))  # fmt: skip
     from ..io.runs import check_new_files
 
     stems = [out_dir / _robust_stem(sset, spec, method, pair, tag) for spec in specs]
     check_new_files([f"{s}_{x}.parquet" for s in stems for x in ("matrix", "candidates", "history")],
                     overwrite=overwrite)  # fmt: skip
     for spec, stem in zip(specs, stems, strict=True):
-        _robust_one(sset, spec, method, pair, evaluator, obj, antiwindup, stem)
+        with progress_bar(show, f"p={spec.p} {method}", spec.n, "candidates") as bar:
+            _robust_one(sset, spec, method, pair, evaluator | {"progress": bar}, obj,
+                        antiwindup, stem)  # fmt: skip
 
 
 def _robust_stem(sset, spec, method: str, pair: bool, tag: str) -> Path:

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import typer
 
+from ._progress import progress_bar
+
 __all__ = ["search_locked", "write_random_history", "history_meta"]
 
 
@@ -42,8 +44,9 @@ def _stem(spec, method: str, pair: bool) -> str:
 
 
 def search_locked(specs, out_dir: Path, method: str, *, pair: bool, overwrite: bool,
-                  population: int | None = None) -> None:  # fmt: skip
-    """Run ``method`` for every spec (its n is the budget); write both tables per p."""
+                  population: int | None = None, show: bool = False) -> None:  # fmt: skip
+    """Run ``method`` for every spec (its n is the budget); write both tables per p.
+    ``show``: a progress bar of the candidates evaluated, batch by batch."""
     from ..io.results import write_history, write_tune
     from ..io.runs import check_new_files
     from ..tuning.search import history_columns, search_single
@@ -52,7 +55,8 @@ def search_locked(specs, out_dir: Path, method: str, *, pair: bool, overwrite: b
     check_new_files([f"{s}{x}.parquet" for s in stems for x in ("", "_history")],
                     overwrite=overwrite)  # fmt: skip
     for spec, stem in zip(specs, stems, strict=True):
-        res, trace = search_single(spec, method, spec.n, population)
+        with progress_bar(show, f"p={spec.p} {method}", spec.n) as bar:
+            res, trace = search_single(spec, method, spec.n, population, progress=bar)
         res.extra.update(draw_columns=spec.draw_columns, draws=f"method {method}")
         path = write_tune(res, out_dir, stem.name + ".parquet")
         hist = history_columns(trace, spec.draw_columns, seed=spec.seed,

@@ -16,6 +16,7 @@ from ..core.families import FAMILIES
 from ..tuning.backends import BACKENDS
 from ..tuning.optimize import METHODS, ROOT_BOXES
 from ._app import DEFAULT_CONFIG, ConfigOpt, SetOpt, load_cli_config
+from ._progress import progress_bar
 from .robust import (
     AntiwindupOpt,
     CostOpt,
@@ -128,45 +129,6 @@ def _checkpoint_guard(files):
         raise typer.Exit(code=1) from None
 
 
-@contextlib.contextmanager
-def _progress_bar(show: bool, description: str, total: int):
-    """A ``progress(k)`` callback drawing a transient bar, or None when not shown."""
-    if not show:
-        yield None
-        return
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TaskProgressColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    # redrawn 4 times a second; the count (and with it rate and ETA) moves inside chunks,
-    # several times a second (linterp.tuning.progress), from a helper thread for loky
-    # workers: rich's Progress is thread-safe
-    with Progress(
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TaskProgressColumn(),
-        "{task.fields[rate]}",
-        TimeElapsedColumn(),
-        "ETA",
-        TimeRemainingColumn(),
-        transient=True,
-        refresh_per_second=4,
-    ) as bar:
-        task = bar.add_task(description, total=total, rate="")
-
-        def update(k: int) -> None:
-            speed = bar.tasks[0].speed
-            bar.update(task, completed=k, rate=f"{speed:.0f} sims/s" if speed else "")
-
-        yield update
-
-
 def _run_one(files, out_dir: Path, show: bool) -> None:
     from ..io.stream import stream_tune
     from ..tuning.sampling import compiles_kernel
@@ -180,7 +142,7 @@ def _run_one(files, out_dir: Path, show: bool) -> None:
             err=True,
         )
     with _checkpoint_guard(files):
-        with _progress_bar(show, f"p={spec.p}", spec.n) as bar:
+        with progress_bar(show, f"p={spec.p}", spec.n) as bar:
             # the table is written chunk by chunk as the run goes: memory flat in n
             path, res = stream_tune(spec, out_dir, checkpoint=files.request, progress=bar)
         write_random_history(spec, path)
@@ -314,7 +276,7 @@ def tune(
         )
         robust |= dict(reach_distance=reach_distance, max_saturated_share=max_saturated_share)
         return robust_tune(ps, cfg, overrides, scenario_set=scenario_set, resume=resume,
-                           out=out, **robust, **search)  # fmt: skip
+                           out=out, show=_shows(quiet), **robust, **search)  # fmt: skip
     overrides |= dict(connect_timeout=connect_timeout)
     specs = [resolve_run(cfg, pi, scheduler=scheduler, **overrides) for pi in ps]
     out_dir = _out_dir(specs, out)
@@ -324,7 +286,12 @@ def tune(
         from .search import search_locked
 
         _check_search(resume, backend.value)
-        search_locked(specs, out_dir, **search)
+        search_locked(specs, out_dir, show=_shows(quiet), **search)
+
+
+def _shows(quiet: bool) -> bool:
+    """A progress bar is drawn on a terminal only, and not with --quiet."""
+    return not quiet and sys.stderr.isatty()
 
 
 def _out_dir(specs, out: Path) -> Path:
@@ -387,7 +354,7 @@ def _tune_locked(specs, out_dir: Path, modes: tuple[bool, bool], jobs: int, quie
     planned = [plan_run_files(spec, out_dir, resume=resume, overwrite=overwrite) for spec in specs]
     if specs[0].jobs < jobs:
         typer.echo(f"note: --jobs {jobs} capped at {specs[0].jobs}, the cores available", err=True)
-    show = not quiet and sys.stderr.isatty()
+    show = _shows(quiet)
     for files in planned:
         if _report_files(files):
             _run_one(files, out_dir, show)

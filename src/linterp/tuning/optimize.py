@@ -271,9 +271,11 @@ def optimise(
     *,
     rows: Callable[[int, int], np.ndarray] | None = None,
     population: int | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> Trace:
     """Spend ``budget`` candidates on ``method``; ``evaluate(draws)`` returns a dict of
-    per-candidate arrays with the objective under ``cost`` (+inf when infeasible)."""
+    per-candidate arrays with the objective under ``cost`` (+inf when infeasible).
+    ``progress(k)``, if given, hears the candidates evaluated so far after each batch."""
     check_method(method)
     sampler = _sampler(method, space, ss, budget, rows, population)
     draws, batches, parts, used, b = [], [], [], 0, 0
@@ -286,5 +288,7 @@ def optimise(
         batches.append(np.full(m, b, dtype=np.int64))
         parts.append(cols)
         used, b = used + m, b + 1
+        if progress is not None:
+            progress(used)
     columns = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
     return Trace(method, np.concatenate(draws), np.concatenate(batches), columns)

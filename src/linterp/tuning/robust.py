@@ -370,15 +370,25 @@ def robust_objective(C: np.ndarray, obj: Objective, feasible: np.ndarray) -> np.
     return out
 
 
-def _run_blocks(tasks: list[tuple], jobs: int, backend: str) -> list[dict]:
-    """The blocks' results in order: here, or on joblib's workers."""
+def _run_blocks(tasks: list[tuple], jobs: int, backend: str, progress=None) -> list[dict]:
+    """The blocks' results in order, here or on joblib's workers; ``progress(k)`` hears
+    the candidates done so far as the blocks finish."""
     if jobs == 1 or len(tasks) == 1 or backend == "sequential":
-        return [_block_task(*t) for t in tasks]
-    from joblib import Parallel, delayed
+        results = (_block_task(*t) for t in tasks)
+    else:
+        from joblib import Parallel, delayed
 
-    if backend == "loky":
-        quiet_resource_tracker()
-    return Parallel(n_jobs=jobs, backend=BACKENDS[backend])(delayed(_block_task)(*t) for t in tasks)
+        if backend == "loky":
+            quiet_resource_tracker()
+        run = Parallel(n_jobs=jobs, backend=BACKENDS[backend], return_as="generator")
+        results = run(delayed(_block_task)(*t) for t in tasks)
+    parts, done = [], 0
+    for task, part in zip(tasks, results, strict=True):
+        parts.append(part)
+        done += len(task[4])  # the block's candidates
+        if progress is not None:
+            progress(done)
+    return parts
 
 
 def evaluate(
@@ -398,9 +408,11 @@ def evaluate(
     v_law: str | None = None,
     options: dict | None = None,
     draw_columns: list | None = None,
+    progress=None,
 ) -> RobustResult:
     """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``; chunked over
-    candidates (``chunk_size`` candidates per task); identical for any chunking and jobs."""
+    candidates (``chunk_size`` candidates per task); identical for any chunking and jobs.
+    ``progress(k)``, if given, hears the candidates done so far as the chunks finish."""
     import time
 
     if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
@@ -419,7 +431,7 @@ def evaluate(
     chunk = chunk_size or max(1, 2048 // n_scenarios)
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
              for a in range(0, n, chunk)]  # fmt: skip
-    parts = _run_blocks(tasks, jobs, backend)
+    parts = _run_blocks(tasks, jobs, backend, progress)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
     gains = [k for k in parts[0] if k not in METRIC_COLUMNS]
     long = {

@@ -36,9 +36,10 @@ def _sized(spec: RunSpec, budget: int) -> RunSpec:
 
 
 def search_single(
-    spec: RunSpec, method: str, budget: int, population: int | None = None
+    spec: RunSpec, method: str, budget: int, population: int | None = None, progress=None
 ) -> tuple[TuneResult, Trace]:
-    """``budget`` candidates of ``method`` on the run's scenario; cost C^Φ (eq. 25)."""
+    """``budget`` candidates of ``method`` on the run's scenario; cost C^Φ (eq. 25).
+    ``progress(k)`` hears the candidates evaluated so far, after each batch."""
     t0 = time.perf_counter()
     spec = _sized(spec, budget)
     threads = _kernel_threads(spec, draw_rows(spec, 0, 1)) or 1
@@ -49,7 +50,7 @@ def search_single(
     trace = optimise(
         method, search_space(spec.family, spec.p, spec.ranges), evaluate_single, budget,
         method_seed(spec.seed, spec.p, spec.family.stream, method),
-        rows=lambda lo, hi: draw_rows(spec, lo, hi), population=population,
+        rows=lambda lo, hi: draw_rows(spec, lo, hi), population=population, progress=progress,
     )  # fmt: skip
     extra = {"method": method, "kernel_threads": threads} if threads > 1 else {"method": method}
     res = TuneResult(spec, trace.draws, trace.columns, time.perf_counter() - t0, extra=extra)
@@ -61,20 +62,25 @@ class SetEvaluator:
 
     def __init__(self, sset, spec: RunSpec, *, n_scenarios: int, objective: str, cost: str,
                  reach_distance: float = 0.05, options: dict | None = None,
-                 max_saturated_share: float | None = None):  # fmt: skip
+                 max_saturated_share: float | None = None, progress=None,
+                 chunk_size: int | None = None):  # fmt: skip
         self.sset, self.spec, self.S = sset, spec, n_scenarios
         self.obj, self.cost = parse_objective(objective), cost
-        self.kw = dict(reach_distance=reach_distance, options=options or {})
+        self.kw = dict(reach_distance=reach_distance, options=options or {}, chunk_size=chunk_size)
         self.max_sat, self.results = max_saturated_share, []
+        # ``progress(k)``: candidates done so far, over all batches, as blocks finish
+        self.progress, self.done = progress, 0
         cost_column(cost)
 
     def __call__(self, draws: np.ndarray) -> dict:
-        spec = self.spec
+        spec, done = self.spec, self.done
+        tell = None if self.progress is None else (lambda k: self.progress(done + k))
         res = evaluate(
             self.sset, spec.family, spec.p, draws, spec.config, n_scenarios=self.S,
             seed=spec.seed, jobs=spec.jobs, backend=spec.backend, v_law=spec.v_law,
-            draw_columns=spec.draw_columns, **self.kw,
+            draw_columns=spec.draw_columns, progress=tell, **self.kw,
         )  # fmt: skip
+        self.done += res.n
         self.results.append(res)
         C = res.matrix(cost_column(self.cost))
         out = {g: res.matrix(g)[:, 0] for g in res.gain_columns}
