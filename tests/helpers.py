@@ -43,3 +43,12 @@ def stopping_reference(Ts=TS, speed=0.2, heading=0.0, t_stop=10.0, duration=30.0
     c, sn = np.cos(heading), np.sin(heading)
     z = np.zeros_like(t)
     return L.Reference(Ts, start[0] + s * c, start[1] + s * sn, v * c, v * sn, z, z.copy(), "stop")
+
+
+def alive(pid: int) -> bool:
+    """True while process ``pid`` exists and is not a zombie (Linux /proc)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"

@@ -16,7 +16,7 @@ import sys
 import time
 
 import pytest
-from helpers import ROOT
+from helpers import ROOT, alive
 
 pty = pytest.importorskip("pty")
 
@@ -33,14 +33,6 @@ def _read(fd, out: bytearray, limit_s: float) -> None:
 def _children(pid: int) -> list[int]:
     ps = subprocess.run(["ps", "--ppid", str(pid), "-o", "pid="], capture_output=True, text=True)
     return [int(x) for x in ps.stdout.split()]
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /proc and a pty")
@@ -75,9 +67,9 @@ def test_ctrl_c_with_the_bar_and_loky_step_reports(tmp_path):
         assert "interrupted: " in text and "--resume" in text
         assert "Traceback" not in text
         gone = time.monotonic() + 30
-        while any(_alive(k) for k in kids) and time.monotonic() < gone:
+        while any(alive(k) for k in kids) and time.monotonic() < gone:
             time.sleep(0.1)
-        assert not [k for k in kids if _alive(k)]
+        assert not [k for k in kids if alive(k)]
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from helpers import ROOT, TABLE1
+from helpers import ROOT, TABLE1, alive
 from typer.testing import CliRunner
 
 from linterp._files import atomic_path, locked_dir
@@ -311,14 +311,6 @@ def _children(pid: int) -> set[int]:
     return kids
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def _start(args, kernel="0", **kw):
     # LINTERP_KERNEL=0: the numpy engine in loky worker processes; "1": the compiled
     # kernel, in this one process, where it covers the run
@@ -355,8 +347,8 @@ def test_a_killed_run_leaves_no_orphaned_workers(tmp_path):
         assert workers, "no worker processes found"
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        assert _wait_for(lambda: not any(_alive(w) for w in workers), 30), [
-            w for w in workers if _alive(w)
+        assert _wait_for(lambda: not any(alive(w) for w in workers), 30), [
+            w for w in workers if alive(w)
         ]
     finally:
         if proc.poll() is None:
