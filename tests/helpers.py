@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import math
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 
@@ -52,3 +55,17 @@ def alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+_LIBM_ATAN2 = None
+
+
+@contextlib.contextmanager
+def pinned_atan2():
+    """numpy's arctan2 replaced by the C library's (elementwise ``math.atan2``), so that the
+    numpy reference computes the compiled loop's arithmetic exactly (tests/native)."""
+    global _LIBM_ATAN2
+    if _LIBM_ATAN2 is None:
+        _LIBM_ATAN2 = np.vectorize(math.atan2, otypes=[float])
+    with mock.patch.object(np, "arctan2", lambda y, x: _LIBM_ATAN2(y, x)):
+        yield

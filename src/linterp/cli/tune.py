@@ -43,8 +43,8 @@ def _value(choice) -> str | None:
 
 
 def _how(res) -> str:
-    threads = res.extra.get("kernel_threads")  # local jobs run as numba threads
-    return f"compiled kernel, {threads} threads" if threads else res.spec.backend
+    threads = res.extra.get("kernel_threads")  # local jobs run as threads of the C loop
+    return f"compiled loop, {threads} threads" if threads else res.spec.backend
 
 
 def _summary(res, path: Path | None) -> str:
@@ -131,16 +131,9 @@ def _checkpoint_guard(files):
 
 def _run_one(files, out_dir: Path, show: bool) -> None:
     from ..io.stream import stream_tune
-    from ..tuning.sampling import compiles_kernel
     from .search import write_random_history
 
     spec = files.spec
-    if compiles_kernel(spec):
-        typer.echo(
-            "note: compiling the simulation kernel once (10-20 s); later runs load it from "
-            "numba's cache (`make warm` does it ahead)",
-            err=True,
-        )
     with _checkpoint_guard(files):
         with progress_bar(show, f"p={spec.p}", spec.n) as bar:
             # the table is written chunk by chunk as the run goes: memory flat in n

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,21 +22,9 @@ PIONEER_PARAMETERS: dict[str, tuple[float, ...]] = {
 }
 
 
-PIONEER_BACKENDS = ("auto", "numpy", "numba")
-
-
-_KERNEL = []  # [module or None] once looked up
-
-
-def _numba_kernel():
-    """The compiled Pioneer kernel module, or None without numba (imported on first use)."""
-    if not _KERNEL:
-        try:
-            from . import _pioneer_numba
-        except ImportError:
-            _pioneer_numba = None
-        _KERNEL.append(_pioneer_numba)
-    return _KERNEL[0]
+# "auto" and "numpy" are the same numpy step; whole closed loops run compiled in
+# linterp.native, which reads this plant's parameters (linterp_plants.c)
+PIONEER_BACKENDS = ("auto", "numpy")
 
 
 @dataclass(frozen=True)
@@ -52,11 +39,9 @@ class Pioneer:
     |u̇| ≤ du_max, |ω̇| ≤ dw_max and the speeds to the same limits as the commands (the
     library's saturations). Integrated by RK4 with ``substeps`` steps per Ts.
 
-    ``backend`` chooses who computes that RK4: "numpy" (vectorised over the batch),
-    "numba" (a compiled scalar loop, optional extra ``linterp[fast]``) or "auto" (numba
-    when it is installed and the environment variable ``LINTERP_NUMBA`` is not "0",
-    else numpy). Both give bit-identical states (tested), so the
-    choice changes speed only, never results.
+    :meth:`step` is the numpy implementation, vectorised over the batch (``backend``
+    "auto" and "numpy" both name it). Whole closed loops on this plant run in the compiled
+    loop of :mod:`linterp.native`, whose ``pioneer_step`` is the same RK4 in C.
 
     ``theta_rows``, an optional (6, batch) array, gives every batch member its own
     θ1..θ6 (plant uncertainty in a scenario set); ``parameters`` then only names the set
@@ -93,10 +78,6 @@ class Pioneer:
         if self.backend not in PIONEER_BACKENDS:
             raise LinterpError(
                 f"pioneer backend must be one of {PIONEER_BACKENDS}; got {self.backend!r}"
-            )
-        if self.backend == "numba" and _numba_kernel() is None:
-            raise LinterpError(
-                "pioneer backend 'numba' needs the optional extra: pip install 'linterp[fast]'"
             )
         theta = PIONEER_PARAMETERS[self.parameters]
         if self.theta_rows is not None:
@@ -161,12 +142,6 @@ class Pioneer:
         order, so the results are bit-identical (tested); the gain is far fewer and
         allocation-free array operations on contiguous rows (docs/performance.md).
         """
-        if self.backend == "numba" or (
-            self.backend == "auto" and os.environ.get("LINTERP_NUMBA", "1") != "0"
-        ):
-            kernel = _numba_kernel()
-            if kernel is not None:
-                return kernel.step(self, state, V, W, Ts)
         return self.step_numpy(state, V, W, n, Ts)
 
     def step_numpy(self, state, V, W, n, Ts):

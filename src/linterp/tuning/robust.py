@@ -49,6 +49,7 @@ __all__ = [
     "objective_values",
     "scenario_batch",
     "run_block",
+    "run_block_numpy",
     "evaluate",
     "RobustResult",
     "AW_KINDS",
@@ -252,12 +253,37 @@ def scenario_metrics(res, reach_distance: float, u_max: float, w_max: float) -> 
 
 
 def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: float) -> dict:
-    """Simulate ``controller`` (batch = candidates·S, member c·S + s) on the scenarios."""
+    """Simulate ``controller`` (batch = candidates·S, member c·S + s) on the scenarios.
+
+    The compiled loop runs it costs-only, every metric accumulated online
+    (:func:`linterp.native.loop.scenario_costs`); where it cannot (no extension, or a
+    controller it does not cover), the numpy engine records the runs and
+    :func:`scenario_metrics` derives the same columns from the traces.
+    """
     S = len(scenarios)
     if controller.batch % S:
         raise LinterpError(
             f"controller batch {controller.batch} is not a multiple of S={S}", param="controller"
         )
+    from .. import native
+
+    native.notice_fallback()
+    if native.available():
+        from ..native import loop
+
+        plant = Pioneer(parameters=scenarios[0].parameters, saturate=sset.saturate,
+                        saturate_accel=sset.saturate)  # fmt: skip
+        out = loop.scenario_costs(controller, scenarios, plant, sset.n_steps, sset.Ts,
+                                  reach_distance=reach_distance,
+                                  divergence_distance=sset.divergence_distance)  # fmt: skip
+        if out is not None:
+            return out
+    return run_block_numpy(sset, scenarios, controller, reach_distance)
+
+
+def run_block_numpy(sset: ScenarioSet, scenarios: list, controller, reach_distance: float):
+    """:func:`run_block` on the numpy engine: recorded runs, then :func:`scenario_metrics`."""
+    S = len(scenarios)
     ref, pose0, speeds0, plant = scenario_batch(sset, scenarios, controller.batch // S)
     res = simulate(
         controller, plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=True,

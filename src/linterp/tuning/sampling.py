@@ -30,7 +30,6 @@ from .summary import RunningSummary, TuneSummary
 __all__ = [
     "DRAW_BLOCK",
     "TuneResult",
-    "compiles_kernel",
     "draw",
     "draw_rows",
     "parse_p",
@@ -91,18 +90,18 @@ def run_chunk(
     """Simulate one chunk in costs-only mode; returns gain columns, metrics, diverged_at.
 
     Module-level and pure: it receives everything as arguments, so any backend
-    (processes, threads, a Dask cluster) can run it. The compiled kernel
-    (:mod:`linterp.plants.kernel`, ``threads`` numba threads) runs the chunk when it
-    covers the controller, plant and reference and :func:`kernel_enabled`; otherwise the
-    numpy engine does. Both give the same bits (tests/plants/test_kernel_*.py).
-    ``report`` is the numpy engine's ``on_step`` (progress; it changes no result).
+    (processes, threads, a Dask cluster) can run it. The compiled closed loop
+    (:mod:`linterp.native.loop`, on ``threads`` threads) runs the chunk when it covers
+    the controller, plant and reference; otherwise the numpy engine does (the same
+    numbers to round-off, tests/native). ``report`` is the numpy engine's ``on_step``
+    (progress; it changes no result).
     """
     ctrl = spec.family.build(np.asarray(draws, dtype=float), spec.p, spec.Ts, spec.options)
     res = None
     if kernel_enabled():
-        from ..plants import kernel
+        from ..native import loop
 
-        res = kernel.run_costs(spec.scenario, ctrl, threads=threads)
+        res = loop.run_costs(spec.scenario, ctrl, threads=threads)
     if res is None:
         sim = spec.scenario.run(ctrl, record=False, on_step=report)
         res = sim.metrics()  # arrays, also for a chunk of one run
@@ -125,57 +124,44 @@ def run_rows(
 
 
 def kernel_enabled() -> bool:
-    """The compiled kernel's switch in tuning: on when numba is importable, off with the
-    environment variable LINTERP_KERNEL=0 (or LINTERP_NUMBA=0)."""
-    import os
+    """The compiled closed loop's switch in tuning: on when the extension loaded (off with
+    the environment variable LINTERP_NATIVE=0); when off, says so once on stderr."""
+    from .. import native
 
-    if os.environ.get("LINTERP_KERNEL", "1") == "0" or os.environ.get("LINTERP_NUMBA", "1") == "0":
-        return False
-    from ..plants import kernel
-
-    return kernel.available()
+    native.notice_fallback()
+    return native.available()
 
 
 def _kernel_covers(spec: RunSpec, draws: np.ndarray) -> bool:
-    """True when the compiled kernel runs this spec's chunks (checked on one draw)."""
+    """True when the compiled loop runs this spec's chunks (checked on one draw)."""
     if not kernel_enabled():
         return False
-    from ..plants import kernel
+    from ..native import loop
 
     ctrl = spec.family.build(np.asarray(draws[:1], dtype=float), spec.p, spec.Ts, spec.options)
     scen = spec.scenario
-    return kernel.unsupported(ctrl, scen.run_plant(), scen.reference) is None
+    return loop.unsupported(ctrl, scen.run_plant(), scen.reference) is None
 
 
 def _kernel_threads(spec: RunSpec, draws: np.ndarray) -> int | None:
-    """Numba threads for a local run that the kernel covers (checked on one draw), else
+    """Threads for a local run that the compiled loop covers (checked on one draw), else
     None: then such a run uses one process of ``jobs`` threads instead of ``jobs``
-    worker processes (same bits: every row is computed on its own)."""
+    worker processes (the same numbers: every member is computed on its own)."""
     if spec.backend not in ("loky", "threads") or not _kernel_covers(spec, draws):
         return None
     return spec.jobs
 
 
-# kernel blocks per thread in one progress piece: two keep every thread busy to the end of
-# a piece (measured on the Table 1 workload: the same sims/s as whole chunks, docs/cli.md)
+# blocks per thread in one progress piece: two keep every thread busy to the end of a
+# piece (measured on the Table 1 workload: the same sims/s as whole chunks, docs/cli.md)
 PIECE_BLOCKS = 2
 
 
 def _piece_size(threads: int) -> int:
-    """Sims per progress piece of the in-process kernel path."""
-    from ..plants.kernel import BLOCK
+    """Sims per progress piece of the in-process compiled path."""
+    from ..native.loop import BLOCK
 
     return PIECE_BLOCKS * BLOCK * threads
-
-
-def compiles_kernel(spec: RunSpec) -> bool:
-    """True if running ``spec`` here will first compile the numba kernel (it is neither
-    compiled in this process nor in numba's on-disk cache): a one-time cost of 10–20 s."""
-    if _kernel_threads(spec, draw_rows(spec, 0, 1)) is None:
-        return False
-    from ..plants import kernel
-
-    return kernel.cached() is False
 
 
 @dataclass
@@ -272,8 +258,8 @@ def table_columns(spec: RunSpec, lo: int, part: dict[str, np.ndarray]) -> dict[s
 
 def _dispatch(spec: RunSpec, progress) -> tuple[Callable, RunSpec, dict, int | None]:
     """(chunk function, the spec to dispatch with, extra metadata, progress piece size or
-    None): a local run that the compiled kernel covers runs in this process on ``jobs``
-    numba threads; with ``progress``, the kernel in this process gets each chunk in
+    None): a local run that the compiled loop covers runs in this process on ``jobs``
+    threads; with ``progress``, the compiled loop in this process gets each chunk in
     pieces, counted as they finish (:mod:`linterp.tuning.progress`)."""
     first = draw_rows(spec, 0, 1)
     threads = _kernel_threads(spec, first)
@@ -283,7 +269,7 @@ def _dispatch(spec: RunSpec, progress) -> tuple[Callable, RunSpec, dict, int | N
         dispatch, extra = replace(spec, backend="sequential"), {"kernel_threads": threads}
     piece = None
     if progress is not None and dispatch.backend == "sequential":
-        # the kernel in this process reports nothing until it returns: count pieces
+        # the compiled loop reports nothing until it returns: count pieces
         if threads is not None or _kernel_covers(spec, first):
             piece = _piece_size(threads or 1)
     return fn, dispatch, extra, piece

@@ -1,6 +1,6 @@
-"""The kernel's entry points: batch == singles, the same bytes for any thread count and
-block size, None for what it does not cover, and tuning's switch (kernel or numpy path:
-the same table)."""
+"""The compiled loop's entry points: batch == singles, the same bytes for any thread
+count, None for what it does not cover, tuning's switch (compiled or numpy path: the same
+table to round-off), and the one-line fallback when the extension is missing."""
 
 from __future__ import annotations
 
@@ -8,18 +8,20 @@ import dataclasses
 
 import numpy as np
 import pytest
+from helpers import pinned_atan2
 
 import linterp as L
+from linterp import native
 from linterp.core.controllers import LinearInterpolation
 from linterp.core.cost import METRICS
 from linterp.errors import LinterpError
-from linterp.plants import kernel
+from linterp.native import loop as kernel
 from linterp.scenario import Scenario
 from linterp.scenario.config import load_config
 from linterp.tuning import sampling as tuning
 from linterp.tuning.spec import resolve_run
 
-pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not installed")
+pytestmark = pytest.mark.skipif(not native.available(), reason="compiled loop not built")
 
 TS = 0.1
 TABLE1 = "configs/table1.toml"
@@ -56,16 +58,14 @@ def test_batch_equals_singles(table1_reference, record):
             assert res.states[..., 0].tobytes() == whole.states[..., b].tobytes()
 
 
-def test_same_bytes_for_any_thread_count_and_block(table1_reference, monkeypatch):
+def test_same_bytes_for_any_thread_count(table1_reference):
     rng = np.random.default_rng(4)
     ctrl = _batch(rng, 203, p=3)
     args = (ctrl, L.Pioneer(), table1_reference, (0.0, -0.5, 0.0), 400)
     want = _result_bytes(kernel.simulate(*args, record=True, threads=1))
-    for block in (1, 7, 64, 256):
-        monkeypatch.setattr(kernel, "BLOCK", block)
-        for threads in (1, 2):
-            got = kernel.simulate(*args, record=True, threads=threads)
-            assert _result_bytes(got) == want, (block, threads)
+    for threads in (2, 3, 7, 64, 300):
+        got = kernel.simulate(*args, record=True, threads=threads)
+        assert _result_bytes(got) == want, threads
 
 
 def test_costs_only_equals_full_trace(table1_reference):
@@ -113,9 +113,10 @@ def test_run_chunk_kernel_equals_numpy_path(monkeypatch, controller, p):
     spec = resolve_run(cfg, p, n=40, seed=0, controller=controller)
     draws = tuning.draw(spec)
     fast = tuning.run_chunk(spec, draws, threads=2)
-    monkeypatch.setenv("LINTERP_KERNEL", "0")
+    monkeypatch.setenv("LINTERP_NATIVE", "0")
     assert not tuning.kernel_enabled()
-    slow = tuning.run_chunk(spec, draws)
+    with pinned_atan2():
+        slow = tuning.run_chunk(spec, draws)
     assert fast.keys() == slow.keys()
     for k in fast:
         assert fast[k].tobytes() == slow[k].tobytes(), k
@@ -125,8 +126,9 @@ def test_tune_uses_threads_and_gives_the_numpy_table(monkeypatch):
     cfg = load_config(TABLE1)
     fast = tuning.tune(cfg, 1, n=30, jobs=2, chunk_size=7, backend="loky")
     assert fast.extra == {"kernel_threads": 2}
-    monkeypatch.setenv("LINTERP_KERNEL", "0")
-    slow = tuning.tune(cfg, 1, n=30, jobs=1, backend="sequential")
+    monkeypatch.setenv("LINTERP_NATIVE", "0")
+    with pinned_atan2():
+        slow = tuning.tune(cfg, 1, n=30, jobs=1, backend="sequential")
     assert slow.extra == {}
     for k in slow.columns:
         assert fast.columns[k].tobytes() == slow.columns[k].tobytes(), k
@@ -136,7 +138,8 @@ def test_run_costs_matches_scenario_run():
     sc = Scenario.from_config(load_config(TABLE1))
     ctrl = _batch(np.random.default_rng(6), 11, p=1)
     out = kernel.run_costs(sc, ctrl, threads=1)
-    ref = sc.run(ctrl, record=False)
+    with pinned_atan2():
+        ref = sc.run(ctrl, record=False)
     for m in METRICS:
         assert out[m].tobytes() == ref.metrics()[m].tobytes()
     assert out["window_start"].tobytes() == ref.window_start.tobytes()
@@ -147,25 +150,68 @@ def test_controller_Ts_is_the_one_used(table1_reference):
     # controller's Ts for the plant and the costs; so must the kernel
     ref = dataclasses.replace(table1_reference, Ts=TS + 5e-13)
     ctrl = _batch(np.random.default_rng(9), 3)
-    want = L.simulate(ctrl, L.Pioneer(), ref, (0.0, -0.2, 0.3), 200)
+    with pinned_atan2():
+        want = L.simulate(ctrl, L.Pioneer(), ref, (0.0, -0.2, 0.3), 200)
     got = kernel.simulate(ctrl, L.Pioneer(), ref, (0.0, -0.2, 0.3), 200)
     assert _result_bytes(got) == _result_bytes(want)
 
 
-def test_kernel_declines_what_it_does_not_compute(table1_reference):
+def test_robust_workloads_are_covered(table1_reference):
     """Back-calculation anti-windup, per-member Pioneer parameters and per-member
-    references (robust tuning) are left to the numpy engine: the kernel says so and
-    returns None instead of computing something else."""
+    references (robust tuning and validation) run compiled; the equivalence tests compare
+    their numbers with the numpy engine."""
     ctrl = _batch(np.random.default_rng(1), 2)
     back = LinearInterpolation.from_roots(
         np.full((2, 2), 0.9), TS, antiwindup="backcalc", limits=(0.75, 1.745), k_aw=0.3
     )
-    assert "anti-windup" in kernel.unsupported(back, L.Pioneer())
+    assert kernel.unsupported(back, L.Pioneer()) is None
     rows = np.array([L.PIONEER_PARAMETERS["p3dx-laser"]] * 2).T
-    assert "per batch member" in kernel.unsupported(ctrl, L.Pioneer(theta_rows=rows))
+    assert kernel.unsupported(ctrl, L.Pioneer(theta_rows=rows)) is None
     ref2 = dataclasses.replace(
         table1_reference, **{k: np.stack([getattr(table1_reference, k)] * 2, axis=1)
                              for k in ("x", "y", "dx", "dy", "ddx", "ddy")}
     )  # fmt: skip
-    assert "references per batch member" in kernel.unsupported(ctrl, L.Pioneer(), ref2)
-    assert kernel.simulate(back, L.Pioneer(), table1_reference, (0, 0, 0), 20) is None
+    assert kernel.unsupported(ctrl, L.Pioneer(), ref2) is None
+    assert kernel.simulate(back, L.Pioneer(), table1_reference, (0, 0, 0), 20) is not None
+
+
+def test_above_the_compiled_integrators_is_left_to_numpy(table1_reference):
+    p = native.extension().PMAX + 1
+    ctrl = LinearInterpolation.from_roots(np.full((1, p + 1), 0.9), TS)
+    assert "integrators" in kernel.unsupported(ctrl, L.Kinematic())
+    assert kernel.simulate(ctrl, L.Kinematic(), table1_reference, (0, 0, 0), 5) is None
+
+
+_FALLBACK = """
+import sys
+{block}
+import numpy as np
+from linterp.scenario.config import load_config
+from linterp.tuning import sampling
+res = sampling.tune(load_config("configs/table1.toml"), 0, n=4, jobs=1, backend="sequential")
+res2 = sampling.tune(load_config("configs/table1.toml"), 1, n=4, jobs=1, backend="sequential")
+print(np.isfinite(res.columns["cost"]).all(), np.isfinite(res2.columns["cost"]).all())
+"""
+
+
+@pytest.mark.parametrize(
+    "block,why",
+    [
+        ("sys.modules['linterp.native._loop'] = None  # an install without the extension",
+         "did not load"),
+        ("import os; os.environ['LINTERP_NATIVE'] = '0'", "LINTERP_NATIVE=0"),
+    ],
+)  # fmt: skip
+def test_missing_extension_falls_back_in_one_line(block, why):
+    """Without the compiled loop the numpy engine runs, and says so once, in one line."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _FALLBACK.format(block=block)],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "True True"
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("linterp: the compiled closed loop is not available")
+    assert why in lines[0] and "numpy engine" in lines[0]

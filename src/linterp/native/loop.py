@@ -1,0 +1,419 @@
+"""The compiled closed loop from Python: the numpy engine's contract, packed for C.
+
+:func:`simulate` has the arguments and the result of :func:`linterp.core.engine.simulate`
+(the same checks, the same messages, the same :class:`~linterp.core.engine.SimulationResult`)
+plus ``threads``; :func:`run_costs` is the costs-only run of a Monte Carlo chunk and
+:func:`scenario_costs` that of robust tuning and validation (candidates × scenarios, each
+scenario with its own reference, plant parameters and disturbance, every metric
+accumulated online). Each returns ``None`` for what the C code does not cover
+(:func:`unsupported` says why), so a caller writes ``loop.run_costs(...) or <numpy path>``.
+
+Covered: the linear-interpolation controller (every V law, any p up to the compiled
+``PMAX``, every anti-windup mode, ``saturate_output``, ``hold``), VFO and Kanayama; the
+kinematic plant (also with the additive E_n of eq. 18), the Pioneer (also with parameters
+per member) and MobileSim, each optionally under the actuator disturbance of Sec. 5.2;
+shared or per-member references; the cost window, the metrics, the divergence test and
+the freezing of diverged runs; costs-only and full-trace modes.
+
+The C code follows the numpy reference operation by operation but calls the C library's
+atan2, sin and cos, where numpy may use its own vectorised routines: results agree to
+round-off, not bit for bit (tests/native states the tolerances). Members never interact,
+so results do not depend on ``threads``, the batch around a member, or the chunking.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.baselines import VFO, Kanayama
+from ..core.controllers import LinearInterpolation
+from ..core.cost import METRICS, CostWindow
+from ..core.engine import SimulationResult, _check_inputs
+from ..errors import LinterpError
+from ..plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
+from . import extension
+
+__all__ = ["unsupported", "simulate", "run_costs", "scenario_costs", "BLOCK"]
+
+BLOCK = 64  # members per progress piece and thread: the granularity callers cut work into
+_LAW = {"paper": 0, "arc": 1, "lsq": 2}
+_AW = {"none": 0, "conditional": 1, "clamp": 2, "backcalc": 3}
+_CTRL = {LinearInterpolation: 0, VFO: 1, Kanayama: 2}
+# the C module's metric rows (linterp_loop.h)
+_M = {
+    "cost": 0, "iae": 1, "ise": 2, "effort": 3, "cost_whole": 4, "iae_whole": 5,
+    "effort_whole": 6, "saturated": 7, "reversing": 8, "controls": 9,
+}  # fmt: skip
+_REF_FIELDS = ("x", "y", "dx", "dy", "ddx", "ddy")
+
+
+def unsupported(controller, plant, reference=None) -> str | None:
+    """Why the compiled loop cannot run this controller, plant and reference (None: it can)."""
+    mod = extension()
+    if mod is None:
+        from . import why_unavailable
+
+        return why_unavailable()
+    if type(controller) not in _CTRL:
+        return f"controller {type(controller).__name__} is not covered by the compiled loop"
+    if type(controller) is LinearInterpolation and controller.p > mod.PMAX:
+        return f"p = {controller.p} is above the compiled loop's {mod.PMAX} integrators"
+    inner = plant.plant if type(plant) is ActuatorDisturbance else plant
+    if type(inner) not in (Kinematic, UncertainKinematic, Pioneer, MobileSim):
+        return f"plant {type(inner).__name__} is not covered by the compiled loop"
+    return None
+
+
+def _controller_memory(ctrl, pose: np.ndarray, reference) -> np.ndarray:
+    """The controller's memory at n = 0 (its own ``initial_state``), one value per member."""
+    st = ctrl.initial_state(pose, reference)
+    return np.ascontiguousarray(np.broadcast_to(st[0], (ctrl.batch,)), dtype=float)
+
+
+def _controller_pack(ctrl) -> tuple[np.ndarray, list, list]:
+    """(gains (B, ng), the LI ints [p, law, aw, saturate_output], the LI floats)."""
+    if type(ctrl) is LinearInterpolation:
+        G = np.column_stack([ctrl.k, ctrl.K])
+        lim = ctrl.limits or (0.0, 0.0)
+        acc = ctrl.accel_limits or (0.0, 0.0)
+        ints = [ctrl.p, _LAW[ctrl.v_law], _AW[ctrl.antiwindup], int(bool(ctrl.saturate_output))]
+        flts = [ctrl.hold or 0.0, lim[0], lim[1], ctrl.clamp or 0.0, ctrl.gate or 0.0]
+        flts += [ctrl.k_aw or 0.0, acc[0], acc[1]]
+    elif type(ctrl) is VFO:
+        G, ints, flts = np.column_stack([ctrl.k_p, ctrl.k_a]), [0, 0, 0, 0], [0.0] * 8
+    else:
+        G = np.column_stack([ctrl.K_x, ctrl.K_y, ctrl.K_theta])
+        ints, flts = [0, 0, 0, 0], [0.0] * 8
+    return np.ascontiguousarray(G, dtype=float), ints, flts
+
+
+def pioneer_rows(plant: Pioneer, Ts: float) -> np.ndarray:
+    """The Pioneer's constants per parameter row, (rows, 17), in Pioneer.step's arithmetic."""
+    t1, t2, t3, t4, t5, t6 = (np.atleast_1d(np.asarray(t, dtype=float)) for t in plant.theta)
+    h = Ts / plant.substeps
+    cols = [t1, t2, t3 / t1, t4 / t1, -(t5 / t2), t6 / t2]
+    rest = [plant.a, plant.u_max, plant.w_max, plant.du_max, plant.dw_max]
+    rest += [float(bool(plant.saturate)), float(bool(plant.saturate_accel)), plant.substeps]
+    rest += [h, 0.5 * h, h / 6.0]
+    rows = np.broadcast_arrays(*cols, *(np.full(t1.shape, v, dtype=float) for v in rest))
+    return np.ascontiguousarray(np.stack(rows, axis=1))
+
+
+def _plant_pack(plant, N: int, Ts: float):
+    """(code, rows, E or None, disturbance rows (D, N, 2) or None, saturation limits)."""
+    dist = None
+    if type(plant) is ActuatorDisturbance:
+        d = np.asarray(plant.deltas, dtype=float)
+        if d.ndim != 3 or d.shape[0] < N or d.shape[1] != 2:
+            raise LinterpError(
+                f"disturbance deltas must have shape (>= {N}, 2, batch); got {d.shape}"
+            )
+        dist = np.ascontiguousarray(d[:N].transpose(2, 0, 1))
+        plant = plant.plant
+    kind = type(plant)
+    if kind is Pioneer:
+        return 1, pioneer_rows(plant, Ts), None, dist, (plant.u_max, plant.w_max)
+    if kind is MobileSim:
+        pp = [plant.v_max, plant.w_max, plant.accel, plant.decel, plant.rot_accel]
+        pp += [plant.rot_decel, plant.substeps]
+        return 2, np.array([pp], dtype=float), None, dist, (plant.v_max, plant.w_max)
+    E = None
+    if kind is UncertainKinematic:
+        E = np.ascontiguousarray(np.stack([plant.uncertainty(n) for n in range(N)]))
+    return 0, np.zeros((1, 1)), E, dist, (np.inf, np.inf)
+
+
+def _rows_index(rows: int, B: int, what: str) -> np.ndarray:
+    """Member -> row: one shared row, or one row per member."""
+    if rows == 1:
+        return np.zeros(B, dtype=np.int64)
+    if rows == B:
+        return np.arange(B, dtype=np.int64)
+    raise LinterpError(f"{what} has {rows} rows; the batch has {B} members")
+
+
+def _references(reference, N: int) -> tuple[np.ndarray, np.ndarray]:
+    """(rows (R, 6, N + 1), step scale (R,)) of a shared or per-member reference."""
+    arrs = [np.asarray(getattr(reference, f), dtype=float)[: N + 1] for f in _REF_FIELDS]
+    stack = np.stack(arrs)  # (6, N + 1) or (6, N + 1, B)
+    if stack.ndim == 2:
+        stack = stack[:, :, None]
+    scale = np.atleast_1d(np.asarray(reference.step_scale, dtype=float))
+    return np.ascontiguousarray(stack.transpose(2, 0, 1)), np.ascontiguousarray(scale)
+
+
+class _Batch:
+    """Everything one call of the C loop reads, as contiguous arrays."""
+
+    def __init__(self, ctrl, state0, refs, ref_idx, ref_scale, plant_pack, pp_idx, N, Ts,
+                 dist_idx=None):  # fmt: skip
+        self.ctrl, self.N, self.Ts = ctrl, N, Ts
+        self.state0 = np.ascontiguousarray(np.asarray(state0, dtype=float).T)  # (B, ns)
+        self.refs, self.ref_idx, self.ref_scale = refs, ref_idx, ref_scale
+        self.code, self.pp, self.E, self.dist, self.sat = plant_pack
+        self.pp_idx = pp_idx
+        self.dist_idx = np.zeros(0, dtype=np.int64)
+        if self.dist is not None:
+            self.dist_idx = dist_idx
+            if dist_idx is None:
+                self.dist_idx = _rows_index(self.dist.shape[0], ctrl.batch, "the disturbance")
+
+
+def _call(batch: _Batch, cs0, window: CostWindow, divergence_distance, record, threads):
+    """Run the C loop; (metrics (B, NMET), diverged_at, window_start, states, V, W)."""
+    mod = extension()
+    ctrl, N, Ts = batch.ctrl, batch.N, batch.Ts
+    B, ns = ctrl.batch, batch.state0.shape[1]
+    G, li_ints, li_flts = _controller_pack(ctrl)
+    dist = batch.dist if batch.dist is not None else np.zeros((0, N, 2))
+    E = batch.E if batch.E is not None else np.zeros((0, 3))
+    ints = [N, B, ns, _CTRL[type(ctrl)], G.shape[1], batch.refs.shape[0], batch.code]
+    ints += [batch.pp.shape[1], batch.pp.shape[0], dist.shape[0], int(batch.E is not None)]
+    ints += [int(bool(record)), _threads(threads), *li_ints]
+    reach2 = -1.0 if window.reach_distance is None else window.reach_distance**2
+    flts = [Ts, window.start_time, reach2, divergence_distance**2, *batch.sat, *li_flts]
+    met = np.zeros((B, mod.NMET))
+    div, wstart = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
+    states = np.zeros((N + 1, ns, B) if record else 0)
+    V = np.zeros((N, B) if record else 0)
+    W = np.zeros((N, B) if record else 0)
+    mod.run(np.array(ints, dtype=np.int64), np.array(flts, dtype=float), G, cs0,
+            batch.state0, batch.refs, batch.ref_idx, batch.ref_scale, batch.pp, batch.pp_idx,
+            np.ascontiguousarray(E), np.ascontiguousarray(dist), batch.dist_idx, met, div,
+            wstart, states, V, W)  # fmt: skip
+    return met, div, wstart, states, V, W
+
+
+def _threads(threads) -> int:
+    if threads is None:
+        return 1
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+        raise LinterpError(f"threads must be an integer >= 1; got {threads!r}", param="threads")
+    return int(threads)
+
+
+def window_metrics(met: np.ndarray, div: np.ndarray, wstart: np.ndarray) -> dict:
+    """The engine's metrics (core.cost.METRICS): +inf for diverged or never-reached runs."""
+    bad = (div >= 0) | (wstart < 0)
+    return {m: np.where(bad, np.inf, met[:, _M[m]]) for m in METRICS}
+
+
+def simulate(
+    controller,
+    plant,
+    reference,
+    pose0,
+    n_steps: int | None = None,
+    *,
+    speeds0=None,
+    record: bool = True,
+    window: CostWindow | None = None,
+    divergence_distance: float = 10.0,
+    threads: int | None = None,
+) -> SimulationResult | None:
+    """:func:`linterp.core.engine.simulate` in C, or None if not covered.
+
+    ``threads``: threads for this call (default 1); the result is the same for every value.
+    """
+    Ts, N, pose0 = _check_inputs(controller, reference, pose0, n_steps, divergence_distance)
+    if unsupported(controller, plant, reference) is not None:
+        return None
+    window = window or CostWindow()
+    B = controller.batch
+    state0 = plant.initial_state(pose0, speeds0)
+    refs, scale = _references(reference, N)
+    pack = _plant_pack(plant, N, Ts)
+    batch = _Batch(controller, state0, refs, _rows_index(refs.shape[0], B, "the reference"),
+                   scale, pack, _rows_index(pack[1].shape[0], B, "the plant"), N, Ts)  # fmt: skip
+    cs0 = _controller_memory(controller, np.asarray(state0, dtype=float)[:3], reference)
+    met, div, wstart, states, V, W = _call(batch, cs0, window, divergence_distance, record, threads)
+    return SimulationResult(
+        Ts=Ts,
+        n_steps=N,
+        x_ref=reference.x[: N + 1].copy(),
+        y_ref=reference.y[: N + 1].copy(),
+        states=states if record else None,
+        V=V if record else None,
+        W=W if record else None,
+        diverged_at=div,
+        window_start=wstart,
+        values=window_metrics(met, div, wstart),
+    )
+
+
+def run_costs(scenario, controller, threads: int | None = None) -> dict[str, np.ndarray] | None:
+    """Costs-only run of a :class:`linterp.scenario.Scenario`: the metrics, ``diverged_at``
+    and ``window_start`` (arrays of shape (batch,)); None if not covered."""
+    res = simulate(
+        controller,
+        scenario.run_plant(),
+        scenario.reference,
+        scenario.pose0,
+        scenario.n_steps,
+        speeds0=scenario.speeds0,
+        record=False,
+        window=scenario.window,
+        divergence_distance=scenario.divergence_distance,
+        threads=threads,
+    )
+    if res is None:
+        return None
+    out = res.metrics()
+    out["diverged_at"] = res.diverged_at
+    out["window_start"] = res.window_start
+    return out
+
+
+def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
+                   reach_distance: float, divergence_distance: float,
+                   threads: int | None = None) -> dict | None:  # fmt: skip
+    """Robust tuning's per-member metrics, costs-only: member b = c·S + s runs scenario s.
+
+    ``scenarios`` are drawn scenarios (reference, pose0, speeds0, theta, deltas,
+    disturbance_bound); ``plant`` carries the settings they share (saturations, substeps).
+    Each scenario's arrays are passed once, not once per candidate. Returns the columns of
+    :func:`linterp.tuning.robust.scenario_metrics`, or None if not covered.
+    """
+    S = len(scenarios)
+    if unsupported(controller, plant) is not None or controller.batch % S:
+        return None
+    B = controller.batch
+    idx = np.ascontiguousarray(np.arange(B, dtype=np.int64) % S)
+    refs = np.ascontiguousarray(
+        np.stack([[getattr(sc.reference, f)[: N + 1] for f in _REF_FIELDS] for sc in scenarios])
+    )
+    scale = np.array([sc.reference.step_scale for sc in scenarios], dtype=float)
+    theta = np.stack([sc.theta for sc in scenarios], axis=1)
+    rows = pioneer_rows(_with_theta(plant, theta), Ts)
+    dist = None
+    if any(sc.disturbance_bound > 0 for sc in scenarios):
+        dist = np.ascontiguousarray(np.stack([sc.deltas[:N] for sc in scenarios]))
+    pack = (1, rows, None, dist, (plant.u_max, plant.w_max))
+    pose0 = np.stack([sc.pose0 for sc in scenarios], axis=1)[:, idx]
+    speeds0 = np.stack([sc.speeds0 for sc in scenarios], axis=1)[:, idx]
+    state0 = plant.initial_state(pose0, speeds0)
+    batch = _Batch(controller, state0, refs, idx, scale, pack, idx, N, Ts, dist_idx=idx)
+    cs0 = _scenario_memory(controller, state0, scenarios, idx, N)
+    window = CostWindow(0.0, reach_distance)
+    met, div, wstart, *_ = _call(batch, cs0, window, divergence_distance, False, threads)
+    return _scenario_columns(met, div, wstart)
+
+
+def _with_theta(plant: Pioneer, theta: np.ndarray) -> Pioneer:
+    import dataclasses
+
+    return dataclasses.replace(plant, theta_rows=theta)
+
+
+def _scenario_memory(ctrl, state0, scenarios, idx, N) -> np.ndarray:
+    """Each member's initial controller memory, from its own scenario's reference."""
+    from ..core.trajectories import Reference
+
+    cols = {f: np.stack([getattr(sc.reference, f)[:2] for sc in scenarios], axis=1)[:, idx]
+            for f in _REF_FIELDS}  # fmt: skip
+    head = Reference(scenarios[0].reference.Ts, name="head", **cols)
+    return _controller_memory(ctrl, np.asarray(state0, dtype=float)[:3], head)
+
+
+def _scenario_columns(met, div, wstart) -> dict:
+    """robust.scenario_metrics' columns from the online sums."""
+    bad = div >= 0
+    controls = met[:, _M["controls"]]
+    return {
+        "cost_reach": np.where(bad | (wstart < 0), np.inf, met[:, _M["cost"]]),
+        "cost_whole": np.where(bad, np.inf, met[:, _M["cost_whole"]]),
+        "iae": np.where(bad, np.inf, met[:, _M["iae_whole"]]),
+        "effort": np.where(bad, np.inf, met[:, _M["effort_whole"]]),
+        "reached_at": wstart.astype(np.int64),
+        "diverged_at": div.astype(np.int64),
+        "saturated_share": met[:, _M["saturated"]] / np.maximum(controls, 1.0),
+    }
+
+
+# ----------------------------------------------------------------------------- one sample
+
+
+def memory_from_state(ctrl, state) -> np.ndarray:
+    """A controller's numpy state (LIState, VFOState, ...) as the C memory (B, NMEM)."""
+    mod = extension()
+    mem = np.zeros((ctrl.batch, mod.NMEM))
+    mem[:, 0] = np.broadcast_to(state[0], (ctrl.batch,))
+    if type(ctrl) is LinearInterpolation:
+        U = np.asarray(state.U, dtype=float)  # (p, 3, B)
+        mem[:, 1 : 1 + 3 * ctrl.p] = U.transpose(2, 0, 1).reshape(ctrl.batch, -1)
+        feas = getattr(state, "feasible", None)
+        if feas is not None:
+            off = 1 + 3 * mod.PMAX
+            mem[:, off], mem[:, off + 1], mem[:, off + 2] = feas[0], feas[1], 1.0
+    return mem
+
+
+def _sample_refs(reference, n: int, B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(rows (R, 6, 2) at n and n + 1, index (B,), step scale (R,)) of a reference."""
+    cols = [np.asarray(getattr(reference, f), dtype=float)[n : n + 2] for f in _REF_FIELDS]
+    stack = np.stack(cols)  # (6, 2) or (6, 2, B)
+    if stack.ndim == 2:
+        stack = stack[:, :, None]
+    rows = np.ascontiguousarray(stack.transpose(2, 0, 1))
+    scale = np.ascontiguousarray(np.atleast_1d(np.asarray(reference.step_scale, dtype=float)))
+    return rows, _rows_index(rows.shape[0], B, "the reference"), scale
+
+
+def step(ctrl, mem, state, reference, n: int, plant=None):
+    """One sample in C from the given states: (V, W, new memory, next state or None).
+
+    ``mem`` is the C memory (:func:`memory_from_state`), ``state`` (ns, B). With ``plant``,
+    the plant is stepped too (its disturbance and E_n at sample n). The closed loop calls
+    the same C functions; tests compare this with the numpy step at every kind of state.
+    """
+    mod = extension()
+    B = ctrl.batch
+    G, li_ints, li_flts = _controller_pack(ctrl)
+    refs, ref_idx, scale = _sample_refs(reference, n, B)
+    state = np.asarray(state, dtype=float)
+    code, pp, E, dist, sat = 0, np.zeros((1, 1)), None, None, (np.inf, np.inf)
+    if plant is not None:
+        code, pp, E, dist, sat = _plant_pack(plant, n + 1, ctrl.Ts)
+    E_n = np.ascontiguousarray(E[n]) if E is not None else np.zeros(0)
+    dist_n = np.ascontiguousarray(dist[:, n]) if dist is not None else np.zeros((0, 2))
+    dist_idx = _rows_index(dist_n.shape[0], B, "the disturbance") if dist is not None else None
+    ints = [1, B, state.shape[0], _CTRL[type(ctrl)], G.shape[1], refs.shape[0], code]
+    ints += [pp.shape[1], pp.shape[0], dist_n.shape[0], int(E is not None)]
+    ints += [int(plant is not None), 1, *li_ints]
+    flts = [ctrl.Ts, 0.0, -1.0, 1.0, *sat, *li_flts]
+    mem = np.ascontiguousarray(mem, dtype=float).copy()
+    V, W = np.zeros(B), np.zeros(B)
+    nxt = np.zeros((B, state.shape[0]) if plant is not None else 0)
+    mod.step(np.array(ints, dtype=np.int64), np.array(flts, dtype=float), G, mem,
+             np.ascontiguousarray(state.T), refs, ref_idx, scale,
+             np.ascontiguousarray(pp), _rows_index(pp.shape[0], B, "the plant"), E_n,
+             dist_n, dist_idx if dist_idx is not None else np.zeros(0, dtype=np.int64),
+             V, W, nxt)  # fmt: skip
+    return V, W, mem, (nxt.T.copy() if plant is not None else None)
+
+
+class CompiledController:
+    """A linterp controller whose step is the compiled C step of ``controller``.
+
+    It has the controller interface (``initial_state``, ``step``, ``Ts``, ``batch``,
+    ``params``), so the numpy engine can close the loop around it with any plant, the
+    MuJoCo plant among them: the commands are those of the C code that tuning ran.
+    """
+
+    def __init__(self, controller):
+        why = unsupported(controller, Kinematic())
+        if why is not None:
+            raise LinterpError(f"no compiled step for this controller: {why}")
+        self.controller = controller
+        self.Ts, self.batch = controller.Ts, controller.batch
+        self.name = getattr(controller, "name", type(controller).__name__)
+
+    def params(self) -> dict:
+        return self.controller.params()
+
+    def initial_state(self, pose, reference) -> np.ndarray:
+        return memory_from_state(self.controller, self.controller.initial_state(pose, reference))
+
+    def step(self, state, pose, reference, n: int):
+        V, W, mem, _ = step(self.controller, state, np.asarray(pose), reference, n)
+        return V, W, mem
