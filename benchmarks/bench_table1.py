@@ -72,7 +72,7 @@ def _rss_mb(field: str = "VmRSS") -> float:
 
 
 def _backend_in_use() -> str:
-    if os.environ.get("LINTERP_NUMBA", "1") == "0":
+    if os.environ.get("LINTERP_NATIVE", "1") == "0":
         return "numpy"  # decided without importing numba (it would inflate peak RSS)
     from linterp.plants import pioneer
 
@@ -321,7 +321,7 @@ def main(argv=None) -> int:
     sizes = [int(s) for s in a.sizes.split(",")]
     have_numba = info["numba"] is not None
     backends = (["numba"] if have_numba else []) + ["numpy"]
-    env_for = {"numba": {"LINTERP_NUMBA": "1"}, "numpy": {"LINTERP_NUMBA": "0"}}
+    env_for = {"numba": {"LINTERP_NATIVE": "1"}, "numpy": {"LINTERP_NATIVE": "0"}}
 
     print(
         f"machine: {info['cpu_model']}, {info['cpus_usable']} cpus, numpy {info['numpy']}, "

@@ -11,16 +11,12 @@ from helpers import ROOT
 import linterp
 
 SRC = ROOT / "src" / "linterp"
-# numba kernels are one straight-line loop each, kept whole so numba can fuse them
-KERNELS = {"_pioneer_numba.py", "_kernel_numba.py"}
 MAX_LINES = 60
 
 
 def test_no_function_is_longer_than_60_lines():
     long = []
     for path in sorted(SRC.rglob("*.py")):
-        if path.name in KERNELS:
-            continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
                 n = node.end_lineno - node.lineno + 1
@@ -32,8 +28,8 @@ def test_no_function_is_longer_than_60_lines():
 def test_the_version_is_written_once():
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
     assert "version" not in meta["project"] and meta["project"]["dynamic"] == ["version"]
-    attr = meta["tool"]["setuptools"]["dynamic"]["version"]["attr"]
-    assert attr == "linterp._version.__version__"
+    version = meta["tool"]["scikit-build"]["metadata"]["version"]
+    assert version["input"] == "src/linterp/_version.py"
     cff = (ROOT / "CITATION.cff").read_text()
     assert re.search(rf"^version: \"?{re.escape(linterp.__version__)}\"?$", cff, re.M)
 

@@ -37,7 +37,7 @@ def _children(pid: int) -> list[int]:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="needs /proc and a pty")
 def test_ctrl_c_with_the_bar_and_loky_step_reports(tmp_path):
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), LINTERP_KERNEL="0")
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), LINTERP_NATIVE="0")
     master, slave = pty.openpty()
     args = ["tune", "--p", "2", "--n", "40000", "--jobs", "2", "--out", str(tmp_path)]
     proc = subprocess.Popen(

@@ -312,9 +312,9 @@ def _children(pid: int) -> set[int]:
 
 
 def _start(args, kernel="0", **kw):
-    # LINTERP_KERNEL=0: the numpy engine in loky worker processes; "1": the compiled
-    # kernel, in this one process, where it covers the run
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), LINTERP_KERNEL=kernel)
+    # LINTERP_NATIVE=0: the numpy engine in loky worker processes; "1": the compiled
+    # loop, in this one process, where it covers the run
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), LINTERP_NATIVE=kernel)
     return subprocess.Popen(
         [sys.executable, "-m", "linterp", *map(str, args)],
         stdout=subprocess.PIPE,
@@ -356,7 +356,11 @@ def test_a_killed_run_leaves_no_orphaned_workers(tmp_path):
 
 
 @pytest.mark.parametrize("kernel", ["0", "1"])
-def test_ctrl_c_to_the_process_group_is_one_line_and_resumes_identically(tmp_path, kernel):
+def test_ctrl_c_to_the_process_group_is_one_line_and_resumes_identically(
+    tmp_path, kernel, monkeypatch
+):
+    # the resumed and the uninterrupted runs use the same engine as the interrupted one
+    monkeypatch.setenv("LINTERP_NATIVE", kernel)
     out = tmp_path / "o"
     proc = _start(_long_tune(out, "--jobs", "2"), kernel=kernel, start_new_session=True)
     assert _wait_for(lambda: _parts(out) >= 2)

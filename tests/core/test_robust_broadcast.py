@@ -37,17 +37,26 @@ def _controllers(B: int):
     ]
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
-def test_per_run_reference_and_theta_equal_single_runs(backend):
+def _compiled(*args, **kw):
+    from linterp import native
+    from linterp.native import loop
+
+    if not native.available():
+        pytest.skip("compiled loop not built")
+    return loop.simulate(*args, **kw)
+
+
+@pytest.mark.parametrize("run", [simulate, _compiled], ids=["numpy", "compiled"])
+def test_per_run_reference_and_theta_equal_single_runs(run):
     refs = [sinusoid(TS, duration=N * TS), circle(TS, radius=1.0, duration=N * TS)]
     names = ["p3dx-laser", "p3dx"]
     rows = np.array([PIONEER_PARAMETERS[nm] for nm in names]).T
     poses = np.array([[0.2, -0.3, 0.5], [0.0, 0.1, 1.2]]).T
     for ctrl2, ctrl1 in zip(_controllers(2), _controllers(1), strict=True):
-        plant = Pioneer(backend=backend, theta_rows=rows)
-        both = simulate(ctrl2, plant, _stack(refs), poses, N)
+        plant = Pioneer(theta_rows=rows)
+        both = run(ctrl2, plant, _stack(refs), poses, N)
         for b in range(2):
-            one = simulate(ctrl1, Pioneer(names[b], backend=backend), refs[b], poses[:, b], N)
+            one = run(ctrl1, Pioneer(names[b]), refs[b], poses[:, b], N)
             np.testing.assert_array_equal(both.states[:, :, b], one.states[:, :, 0])
             np.testing.assert_array_equal(both.cost[b], one.metrics()["cost"][0])
             np.testing.assert_array_equal(both.V[:, b], one.V[:, 0])

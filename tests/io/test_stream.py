@@ -32,7 +32,7 @@ def test_streamed_table_equals_the_in_memory_one_column_for_column(
 ):
     monkeypatch.setattr(stream, "ROW_GROUP", row_group)
     if backend == "threads":  # the numpy path on 2 threads: chunks finish out of order
-        monkeypatch.setenv("LINTERP_KERNEL", "0")
+        monkeypatch.setenv("LINTERP_NATIVE", "0")
     spec = _spec(backend=backend, jobs=2 if backend == "threads" else 1)
     res = run_tune(spec)
     ck = CheckpointRequest(tmp_path / "ck")
@@ -238,12 +238,12 @@ def test_the_streamed_history_is_the_whole_table_history(tmp_path, monkeypatch, 
 @pytest.mark.parametrize("engine", ["kernel pieces", "numpy step reports"])
 def test_a_streamed_run_counting_inside_chunks_writes_the_same_bytes(tmp_path, monkeypatch, engine):
     import linterp.tuning.progress as progress_mod
-    from linterp.plants import kernel
+    from linterp import native
 
-    if engine == "kernel pieces" and not kernel.available():
-        pytest.skip("needs the compiled kernel (numba)")
+    if engine == "kernel pieces" and not native.available():
+        pytest.skip("needs the compiled loop")
     if engine == "numpy step reports":
-        monkeypatch.setenv("LINTERP_KERNEL", "0")
+        monkeypatch.setenv("LINTERP_NATIVE", "0")
         monkeypatch.setattr(progress_mod, "REPORT_INTERVAL", 0.0)
     spec = _spec(p=2, n=600, chunk_size=300)
     counts = []

@@ -199,11 +199,12 @@ print(np.isfinite(res.columns["cost"]).all(), np.isfinite(res2.columns["cost"]).
     [
         ("sys.modules['linterp.native._loop'] = None  # an install without the extension",
          "did not load"),
-        ("import os; os.environ['LINTERP_NATIVE'] = '0'", "LINTERP_NATIVE=0"),
+        ("import os; os.environ['LINTERP_NATIVE'] = '0'", None),
     ],
 )  # fmt: skip
 def test_missing_extension_falls_back_in_one_line(block, why):
-    """Without the compiled loop the numpy engine runs, and says so once, in one line."""
+    """Without the compiled loop the numpy engine runs, and says so once, in one line
+    (silently when LINTERP_NATIVE=0 asked for it)."""
     import subprocess
     import sys
 
@@ -212,6 +213,9 @@ def test_missing_extension_falls_back_in_one_line(block, why):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "True True"
     lines = proc.stderr.strip().splitlines()
+    if why is None:
+        assert lines == [], proc.stderr
+        return
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith("linterp: the compiled closed loop is not available")
     assert why in lines[0] and "numpy engine" in lines[0]

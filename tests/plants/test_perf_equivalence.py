@@ -3,8 +3,8 @@
 * ``Pioneer.step`` (restructured numpy RK4) equals ``Pioneer.step_reference`` (the plain
   stage-by-stage RK4 of the five-state system) bit for bit: it performs the same
   floating-point operations in the same order, so the stated tolerance is zero.
-* the optional numba kernel equals the numpy path bit for bit (same operations, no
-  fast-math, same libm), so ``backend="auto"`` never changes a result.
+* the compiled closed loop (linterp.native) is compared with the numpy engine in
+  tests/native.
 * the whole Table 1 closed loop equals an independent scalar Python loop
   (benchmarks/scalar_loop.py) to 1e-9 relative — the check the benchmark makes before it
   reports a time. The two differ only in rounding order (≈1e-13 measured); 1e-9 leaves
@@ -22,12 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import linterp as L
-from linterp.core.cost import METRICS
 from linterp.errors import LinterpError
-from linterp.plants import pioneer
-
-HAVE_NUMBA = pioneer._numba_kernel() is not None
-needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba (linterp[fast]) not installed")
 
 
 def _case(seed: int, batch: int, spread: float = 1.0):
@@ -88,38 +83,9 @@ def test_numpy_step_nonfinite_input_propagates_like_reference():
     np.testing.assert_array_equal(fast[ok], ref[ok])
 
 
-@needs_numba
-@settings(max_examples=60, deadline=None)
-@given(opts=plant_options, seed=st.integers(0, 2**32 - 1), batch=st.integers(1, 9))
-def test_numba_kernel_is_bit_identical_to_numpy(opts, seed, batch):
-    state, V, W = _case(seed, batch, spread=1.5)
-    a = L.Pioneer(backend="numpy", **opts).step(state, V, W, 0, 0.1)
-    b = L.Pioneer(backend="numba", **opts).step(state, V, W, 0, 0.1)
-    np.testing.assert_array_equal(a, b)
-
-
-@needs_numba
-def test_numba_kernel_scalar_commands_and_unbatched_state():
-    plant_nb, plant_np = L.Pioneer(backend="numba"), L.Pioneer(backend="numpy")
-    state = np.array([0.1, -0.2, 0.3, 0.2, 0.05])
-    np.testing.assert_array_equal(
-        plant_nb.step(state, 0.4, -0.3, 0, 0.1), plant_np.step(state, 0.4, -0.3, 0, 0.1)
-    )
-
-
 def test_backend_is_validated():
     with pytest.raises(LinterpError, match="backend"):
         L.Pioneer(backend="fortran")
-
-
-def test_auto_backend_respects_linterp_numba_env(monkeypatch):
-    # LINTERP_NUMBA=0 forces the numpy path: the kernel must not be called
-    called = []
-    monkeypatch.setenv("LINTERP_NUMBA", "0")
-    monkeypatch.setattr(pioneer, "_numba_kernel", lambda: called.append(1))
-    state, V, W = _case(5, 3)
-    L.Pioneer(backend="auto").step(state, V, W, 0, 0.1)
-    assert called == []
 
 
 # ------------------------------------------------------------------ whole closed loop
@@ -162,43 +128,9 @@ def test_table1_fast_path_equals_scalar_python_loop(p):
             assert getattr(res, metric)[i] == pytest.approx(value, rel=1e-9, abs=0), metric
 
 
-@needs_numba
-@pytest.mark.parametrize("v_law", ["lsq", "paper"])
-def test_closed_loop_numba_equals_numpy_including_diverging_runs(v_law):
-    # the paper law diverges in many runs: masks, frozen states and +inf costs must match
-    *_, a = _table1(2, 40, "numpy", v_law)
-    *_, b = _table1(2, 40, "numba", v_law)
-    np.testing.assert_array_equal(a.diverged_at, b.diverged_at)
-    for m in METRICS:
-        np.testing.assert_array_equal(getattr(a, m), getattr(b, m))
-
-
-@needs_numba
-def test_numba_batch_equals_single_runs():
-    ctrl, ref, batch = _table1(1, 4, "numba", "paper")
-    for i in range(ctrl.batch):
-        one = L.LinearInterpolation(ctrl.k[i : i + 1], ctrl.K[i : i + 1], TS, v_law="paper")
-        r = L.simulate(
-            one, L.Pioneer(backend="numba"), ref, POSE0, 600, speeds0=SPEEDS0, record=False
-        )
-        assert r.diverged_at[0] == batch.diverged_at[i]
-        assert r.cost == batch.cost[i] or (np.isinf(r.cost) and np.isinf(batch.cost[i]))
-
-
 def test_numpy_step_unbatched_state_matches_reference():
     plant = L.Pioneer(backend="numpy")
     state = np.array([0.1, -0.2, 0.3, 0.2, 0.05])
     out = plant.step(state, 0.4, -0.3, 0, 0.1)
     assert out.shape == (5,)
     np.testing.assert_array_equal(out, plant.step_reference(state.copy(), 0.4, -0.3, 0, 0.1))
-
-
-def test_without_numba_auto_falls_back_and_numba_backend_is_an_error(monkeypatch):
-    monkeypatch.setattr(pioneer, "_numba_kernel", lambda: None)
-    with pytest.raises(LinterpError, match=r"linterp\[fast\]"):
-        L.Pioneer(backend="numba")
-    state, V, W = _case(6, 3)
-    plant = L.Pioneer(backend="auto")
-    np.testing.assert_array_equal(
-        plant.step(state, V, W, 0, 0.1), plant.step_reference(state.copy(), V, W, 0, 0.1)
-    )

@@ -19,7 +19,7 @@ import pytest
 from helpers import ROOT, small_config
 
 import linterp.tuning.progress as progress_mod
-from linterp.plants import kernel
+from linterp import native
 from linterp.tuning.checkpoints import CheckpointRequest, run_planned
 from linterp.tuning.progress import StepReport, Tally
 from linterp.tuning.sampling import draw_rows, run_rows, run_tune
@@ -51,7 +51,7 @@ def _moves_inside_the_chunk(counts, n=N) -> None:
     assert len(inside) >= 3, counts  # several updates before the only chunk finished
 
 
-@pytest.mark.skipif(not kernel.available(), reason="needs the compiled kernel (numba)")
+@pytest.mark.skipif(not native.available(), reason="needs the compiled loop")
 @pytest.mark.parametrize("backend,jobs", [("sequential", 1), ("threads", 1)])
 def test_kernel_pieces_count_inside_a_chunk(backend, jobs):
     spec = resolve_run(small_config(), 2, n=N, jobs=jobs, backend=backend, chunk_size=N)
@@ -60,7 +60,7 @@ def test_kernel_pieces_count_inside_a_chunk(backend, jobs):
     _same_table(res, run_tune(spec))
 
 
-@pytest.mark.skipif(not kernel.available(), reason="needs the compiled kernel (numba)")
+@pytest.mark.skipif(not native.available(), reason="needs the compiled loop")
 def test_pieces_keep_one_part_file_per_chunk(tmp_path):
     spec = resolve_run(small_config(), 1, n=N, jobs=1, backend="sequential", chunk_size=250)
     res, counts = _run(spec, checkpoint=CheckpointRequest(tmp_path / "ck"))
@@ -79,7 +79,7 @@ def test_pieces_keep_one_part_file_per_chunk(tmp_path):
 
 @pytest.mark.parametrize("backend", ["sequential", "threads"])
 def test_numpy_engine_step_reports_count_inside_a_chunk(monkeypatch, backend):
-    monkeypatch.setenv("LINTERP_KERNEL", "0")
+    monkeypatch.setenv("LINTERP_NATIVE", "0")
     monkeypatch.setattr(progress_mod, "REPORT_INTERVAL", 0.0)
     spec = resolve_run(small_config(), 2, n=N, jobs=1, backend=backend, chunk_size=N)
     res, counts = _run(spec)
@@ -106,7 +106,7 @@ print(json.dumps({{"counts": counts, "same": same, "extra": res.extra}}))
 
 def test_loky_workers_report_through_the_manager_queue():
     # a fresh interpreter with the kernel off: the numpy engine in loky worker processes
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), LINTERP_KERNEL="0")
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"), LINTERP_NATIVE="0")
     code = _LOKY.format(tests=str(ROOT / "tests"))
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
@@ -191,7 +191,7 @@ class _Sink:
 def test_pieces_reach_a_sink_joined_into_whole_chunks_in_sim_order(tmp_path, monkeypatch):
     # chunk 1's pieces finish before chunk 0's first one: chunk 1 waits (on disk) for its
     # turn, and the sink gets each chunk once, whole, as run_rows gives it in one piece
-    monkeypatch.setenv("LINTERP_KERNEL", "0")
+    monkeypatch.setenv("LINTERP_NATIVE", "0")
     spec = resolve_run(small_config(), 1, n=40, jobs=2, backend="threads", chunk_size=20)
     last, finished = threading.Event(), []
 

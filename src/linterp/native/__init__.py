@@ -6,9 +6,9 @@ controller files that ``linterp export --lang c`` copies (:func:`source_dir`). T
 engine (:func:`linterp.core.engine.simulate`) stays the readable reference; the two agree
 to round-off (tests/native).
 
-Where the extension cannot be loaded (a build without a C compiler, or the environment
-variable ``LINTERP_NATIVE=0``), linterp runs the numpy engine and says so once, in one
-line on stderr (:func:`notice_fallback`).
+Where the extension cannot be loaded (an install whose build failed), linterp runs the
+numpy engine and says so once, in one line on stderr (:func:`notice_fallback`). The
+environment variable ``LINTERP_NATIVE=0`` asks for the numpy engine, silently.
 """
 
 from __future__ import annotations
@@ -55,8 +55,9 @@ def why_unavailable() -> str | None:
 
 
 def notice_fallback(stream=None) -> None:
-    """Say once per process, in one line, that the numpy engine runs instead."""
-    if available() or _STATE.get("noticed"):
+    """Say once per process, in one line, that the numpy engine runs instead because the
+    extension did not load (not when LINTERP_NATIVE=0 asked for the numpy engine)."""
+    if available() or _disabled() or _STATE.get("noticed"):
         return
     _STATE["noticed"] = True
     print(

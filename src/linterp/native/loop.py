@@ -417,3 +417,24 @@ class CompiledController:
     def step(self, state, pose, reference, n: int):
         V, W, mem, _ = step(self.controller, state, np.asarray(pose), reference, n)
         return V, W, mem
+
+
+def closed_loop(controller, plant, reference, pose0, n_steps=None, *, on_step=None, **kw):
+    """Every workload's closed loop: the compiled one where it covers the run; else the
+    numpy engine, with the compiled controller step where only the plant is not covered
+    (the MuJoCo plant), and the numpy controller where the controller is not.
+
+    With ``on_step`` (progress after every step) the numpy engine runs, as before.
+    Arguments and result: those of :func:`linterp.core.engine.simulate`.
+    """
+    from ..core.engine import simulate as numpy_simulate
+    from . import notice_fallback
+
+    notice_fallback()
+    if on_step is None and extension() is not None:
+        res = simulate(controller, plant, reference, pose0, n_steps, **kw)
+        if res is not None:
+            return res
+        if unsupported(controller, Kinematic()) is None:
+            controller = CompiledController(controller)
+    return numpy_simulate(controller, plant, reference, pose0, n_steps, on_step=on_step, **kw)

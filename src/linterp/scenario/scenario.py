@@ -13,9 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.cost import CostWindow
-from ..core.engine import SimulationResult, simulate
+from ..core.engine import SimulationResult
 from ..core.trajectories import Reference, make_reference
 from ..errors import LinterpError
+from ..native.loop import closed_loop
 from ..plants import make_plant
 from ..plants.disturbance import ActuatorDisturbance, disturbance_deltas
 from .config import Config, config_from_dict
@@ -101,9 +102,10 @@ class Scenario:
         )
 
     def run(self, controller, *, record: bool = True, on_step=None) -> SimulationResult:
-        """Simulate a (batched) controller in this scenario (``on_step``: see
-        :func:`~linterp.core.engine.simulate`)."""
-        return simulate(
+        """Simulate a (batched) controller in this scenario: the compiled closed loop where
+        it covers the run (:func:`linterp.native.loop.closed_loop`), else the numpy engine
+        (``on_step``: see :func:`~linterp.core.engine.simulate`)."""
+        return closed_loop(
             controller,
             self.run_plant(),
             self.reference,
