@@ -9,16 +9,12 @@ CONFIG  ?= configs/table1.toml
 # src on the path too, so the targets also work from a checkout without installing
 LINTERP  = PYTHONPATH=src $(PYTHON) -m linterp
 
-.PHONY: install warm test table1 atrest bench bench-tuning lint format clean
+.PHONY: install test table1 atrest bench bench-tuning lint format clean
 
+# pip builds the compiled closed loop (src/linterp/native/csrc) with CMake; after editing
+# a .c or .h file, run `pip install --no-deps -e .` again (a few seconds)
 install:
 	$(PYTHON) -m pip install -e '.[dev,all]'
-	$(MAKE) warm PYTHON=$(PYTHON)
-
-# Compile the numba kernel once into numba's on-disk cache (10-20 s; a no-op when it is
-# warm). Without it the first `linterp tune` compiles it and says so in one stderr line.
-warm:
-	PYTHONPATH=src $(PYTHON) -m linterp.plants.kernel
 
 test:
 	$(PYTHON) -m pytest -q

@@ -7,7 +7,13 @@ import pytest
 from helpers import TABLE1_POSE0, TABLE1_SPEEDS0, TS
 
 import linterp as L
-from linterp.core.cost import CostAccumulator, cost_eq25, cumulative_cost
+from linterp.core.cost import CostAccumulator, cumulative_cost
+
+
+def cost_eq25(x, y, x_ref, y_ref, start: int = 0):
+    """Eq. (25) written out from recorded samples: the test's own oracle."""
+    e2 = (np.asarray(x) - x_ref) ** 2 + (np.asarray(y) - y_ref) ** 2
+    return 0.5 * e2[start:].sum(axis=0)
 
 
 def direct_metrics(res, start):

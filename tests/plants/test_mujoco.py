@@ -160,3 +160,27 @@ def test_calibrate_cli(tmp_path):
 def test_make_plant_rejects_unknown_parameters():
     with pytest.raises(LinterpError, match="plant 'mujoco'"):
         make_plant("mujoco", fricton=0.5)
+
+
+def test_the_mujoco_plant_runs_the_compiled_controller_step(monkeypatch):
+    """Every workload's closed loop (native.loop.closed_loop, what Scenario.run calls) drives
+    the MuJoCo plant with the compiled C controller step: the commands equal those of
+    the numpy engine around CompiledController, and to round-off the numpy controller's."""
+    from linterp import native
+    from linterp.native import loop
+
+    if not native.available():
+        pytest.skip("compiled loop not built")
+    ref = sinusoid(Ts, duration=5.0)
+    ctrl = LinearInterpolation.from_roots(np.array([[0.9, 0.9]]), Ts)
+    args = (make_plant("mujoco"), ref, (0.0, 0.0, np.pi / 4))
+    kw = dict(speeds0=(np.hypot(0.2, 0.2), 0.0))
+    calls = []
+    real = loop.step
+    monkeypatch.setattr(loop, "step", lambda *a, **k: calls.append(1) or real(*a, **k))
+    got = loop.closed_loop(ctrl, *args, **kw)
+    assert len(calls) == ref.n_steps  # one compiled step per sample
+    want = simulate(loop.CompiledController(ctrl), *args, **kw)
+    np.testing.assert_array_equal(got.V, want.V)
+    plain = simulate(ctrl, *args, **kw)
+    np.testing.assert_allclose(got.V, plain.V, rtol=1e-9, atol=1e-12)

@@ -1,8 +1,7 @@
 """The fast paths compute the same numbers as the plain ones (docs/performance.md).
 
-* ``Pioneer.step`` (restructured numpy RK4) equals ``Pioneer.step_reference`` (the plain
-  stage-by-stage RK4 of the five-state system) bit for bit: it performs the same
-  floating-point operations in the same order, so the stated tolerance is zero.
+* ``Pioneer.step`` (the stage-by-stage RK4) does not change its input and takes a
+  single state as well as a batch.
 * the compiled closed loop (linterp.native) is compared with the numpy engine in
   tests/native.
 * the whole Table 1 closed loop equals an independent scalar Python loop
@@ -18,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import linterp as L
@@ -50,37 +48,12 @@ plant_options = st.fixed_dictionaries(
 )
 
 
-@settings(max_examples=60, deadline=None)
-@given(opts=plant_options, seed=st.integers(0, 2**32 - 1), batch=st.integers(1, 9))
-def test_numpy_step_is_bit_identical_to_reference_rk4(opts, seed, batch):
-    plant = L.Pioneer(backend="numpy", **opts)
-    state, V, W = _case(seed, batch, spread=1.5)
-    ref = plant.step_reference(state.copy(), V, W, 0, 0.1)
-    fast = plant.step(state, V, W, 0, 0.1)
-    assert fast.shape == ref.shape
-    np.testing.assert_array_equal(fast, ref)
-
-
 def test_step_does_not_modify_its_input():
     plant = L.Pioneer(backend="numpy")
     state, V, W = _case(3, 5)
     before = state.copy()
     plant.step(state, V, W, 0, 0.1)
     np.testing.assert_array_equal(state, before)
-
-
-def test_numpy_step_nonfinite_input_propagates_like_reference():
-    # a diverging run may hand the plant inf/NaN; both paths must agree (NaN where NaN)
-    plant = L.Pioneer(backend="numpy", saturate=False, saturate_accel=False)
-    state, V, W = _case(4, 4)
-    state[3, 1] = np.inf
-    W[2] = np.nan
-    with np.errstate(all="ignore"):
-        ref = plant.step_reference(state.copy(), V, W, 0, 0.1)
-        fast = plant.step(state, V, W, 0, 0.1)
-    np.testing.assert_array_equal(np.isnan(fast), np.isnan(ref))
-    ok = ~np.isnan(ref)
-    np.testing.assert_array_equal(fast[ok], ref[ok])
 
 
 def test_backend_is_validated():
@@ -128,9 +101,9 @@ def test_table1_fast_path_equals_scalar_python_loop(p):
             assert getattr(res, metric)[i] == pytest.approx(value, rel=1e-9, abs=0), metric
 
 
-def test_numpy_step_unbatched_state_matches_reference():
-    plant = L.Pioneer(backend="numpy")
-    state = np.array([0.1, -0.2, 0.3, 0.2, 0.05])
-    out = plant.step(state, 0.4, -0.3, 0, 0.1)
-    assert out.shape == (5,)
-    np.testing.assert_array_equal(out, plant.step_reference(state.copy(), 0.4, -0.3, 0, 0.1))
+def test_a_single_state_steps_like_a_batch_column():
+    plant = L.Pioneer()
+    state = np.array([[0.1, -0.2], [0.3, 0.0], [0.5, 2.0], [0.2, 0.7], [-0.3, 1.5]])
+    both = plant.step(state.copy(), np.array([0.4, 0.9]), np.array([-0.3, 2.5]), 0, 0.1)
+    one = plant.step(state[:, 1].copy(), 0.9, 2.5, 0, 0.1)
+    np.testing.assert_array_equal(one, both[:, 1])

@@ -9,6 +9,12 @@ robot reaches the desired trajectory", Sec. 4.1) and stays open to the end of th
 * iae    Σ_i |e_i|·Ts,   |e_i| the Euclidean position error, in m·s
 * ise    Σ_i |e_i|²·Ts,  in m²·s
 * effort Σ_i (V_i² + W_i²)·Ts over the control samples in the window
+
+Beside them, over the whole run (from t = 0 to the end, or to the sample a run diverged
+at), :data:`RUN_METRICS`: the same sums without the window, and the shares of the applied
+commands that exceed given limits (saturated) or drive backwards (V < 0). Robust tuning
+and validation read these; both engines accumulate them the same way (the compiled one
+in linterp_loop.c).
 """
 
 from __future__ import annotations
@@ -19,9 +25,12 @@ import numpy as np
 
 from ..errors import LinterpError
 
-__all__ = ["CostWindow", "CostAccumulator", "METRICS", "cost_eq25", "cumulative_cost"]
+__all__ = ["CostWindow", "CostAccumulator", "METRICS", "RUN_METRICS", "finish", "cumulative_cost"]
 
 METRICS = ("cost", "iae", "ise", "effort")
+RUN_METRICS = ("cost_whole", "iae_whole", "effort_whole", "saturated_share", "reversing_share")
+# the raw sums behind RUN_METRICS: counts of applied commands, then the shares' numerators
+_SUMS = ("cost_whole", "iae_whole", "effort_whole", "saturated", "reversing", "controls")
 
 
 @dataclass(frozen=True)
@@ -44,14 +53,19 @@ class CostWindow:
 
 
 class CostAccumulator:
-    """Online accumulation of the metrics for a batch, sample by sample."""
+    """Online accumulation of the metrics for a batch, sample by sample.
 
-    def __init__(self, window: CostWindow, batch: int, Ts: float):
+    ``saturation`` = (V_max, W_max): an applied command with |V| > V_max or |W| > W_max
+    counts as saturated (default: none does).
+    """
+
+    def __init__(self, window: CostWindow, batch: int, Ts: float, saturation=None):
         self.window = window
         self.Ts = Ts
+        self.saturation = saturation or (np.inf, np.inf)
         self.open = np.zeros(batch, dtype=bool)
         self.start = np.full(batch, -1, dtype=np.int64)
-        self.values = {m: np.zeros(batch) for m in METRICS}
+        self.values = {m: np.zeros(batch) for m in METRICS + _SUMS}
 
     def add_sample(self, n: int, e2: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Add sample n with squared position errors e2; returns the mask counted."""
@@ -62,28 +76,45 @@ class CostAccumulator:
         self.start[newly] = n
         self.open |= ok
         counted = self.open & active
-        e2c = e2 if counted.all() else np.where(counted, e2, 0.0)
-        self.values["cost"] += 0.5 * e2c
-        self.values["iae"] += np.sqrt(e2c) * self.Ts
-        self.values["ise"] += e2c * self.Ts
+        v = self.values
+        for mask, cost, iae in ((counted, "cost", "iae"), (active, "cost_whole", "iae_whole")):
+            e2c = e2 if mask.all() else np.where(mask, e2, 0.0)
+            v[cost] += 0.5 * e2c
+            v[iae] += np.sqrt(e2c) * self.Ts
+            if cost == "cost":
+                v["ise"] += e2c * self.Ts
         return counted
 
-    def add_control(self, counted: np.ndarray, V: np.ndarray, W: np.ndarray) -> None:
+    def add_control(self, counted: np.ndarray, V: np.ndarray, W: np.ndarray, active=None):
+        """Add the applied commands (zero for frozen runs); ``active``: the runs applying one."""
         vw = V * V + W * W
-        self.values["effort"] += (vw if counted.all() else np.where(counted, vw, 0.0)) * self.Ts
+        v = self.values
+        v["effort"] += (vw if counted.all() else np.where(counted, vw, 0.0)) * self.Ts
+        if active is None:
+            return
+        v["effort_whole"] += (vw if active.all() else np.where(active, vw, 0.0)) * self.Ts
+        sat = (np.abs(V) > self.saturation[0]) | (np.abs(W) > self.saturation[1])
+        v["saturated"] += sat & active
+        v["reversing"] += (V < 0.0) & active
+        v["controls"] += active
 
     def finish(self, diverged: np.ndarray) -> dict[str, np.ndarray]:
-        """Final metrics; +inf for runs that diverged or never reached the trajectory."""
-        bad = diverged | (self.start < 0)
-        return {m: np.where(bad, np.inf, v) for m, v in self.values.items()}
+        """Final metrics (:func:`finish`)."""
+        return finish(self.values, diverged, self.start)
 
 
-def cost_eq25(x, y, x_ref, y_ref, start: int = 0, axis: int = 0):
-    """C^Φ of eq. (25) from recorded samples, summed from index ``start`` on."""
-    e2 = (np.asarray(x) - x_ref) ** 2 + (np.asarray(y) - y_ref) ** 2
-    sl = [slice(None)] * e2.ndim
-    sl[axis] = slice(start, None)
-    return 0.5 * e2[tuple(sl)].sum(axis=axis)
+def finish(sums: dict, diverged: np.ndarray, window_start: np.ndarray) -> dict[str, np.ndarray]:
+    """The metrics from the online sums: the window's +inf for runs that diverged or never
+    reached the trajectory, the whole run's +inf for runs that diverged, and the shares of
+    the applied commands (0 for a run that applied none)."""
+    bad = diverged | (window_start < 0)
+    out = {m: np.where(bad, np.inf, sums[m]) for m in METRICS}
+    for m in ("cost_whole", "iae_whole", "effort_whole"):
+        out[m] = np.where(diverged, np.inf, sums[m])
+    controls = np.maximum(sums["controls"], 1.0)
+    out["saturated_share"] = sums["saturated"] / controls
+    out["reversing_share"] = sums["reversing"] / controls
+    return out
 
 
 def cumulative_cost(x, y, x_ref, y_ref, start: int = 0):

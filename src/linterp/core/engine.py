@@ -43,7 +43,7 @@ class SimulationResult:
     W: np.ndarray | None
     diverged_at: np.ndarray
     window_start: np.ndarray
-    values: dict  # {metric: (batch,) array} for the metrics of core.cost.METRICS
+    values: dict  # {metric: (batch,) array}: core.cost.METRICS and RUN_METRICS
 
     def _metric(self, name: str):
         v = self.values[name]
@@ -246,7 +246,7 @@ def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_
             if not everyone:
                 V = np.where(active, V, 0.0)
                 W = np.where(active, W, 0.0)
-            acc.add_control(counted, V, W)
+            acc.add_control(counted, V, W, active)
             trace.control(n, V, W)
             nxt = plant.step(state, V, W, n, Ts)
             state = nxt if everyone else np.where(active, nxt, state)
@@ -267,6 +267,7 @@ def simulate(
     window: CostWindow | None = None,
     divergence_distance: float = 10.0,
     on_step=None,
+    saturation=None,
 ) -> SimulationResult:
     """Run ``controller.batch`` closed loops for ``n_steps`` sampling periods.
 
@@ -285,9 +286,11 @@ def simulate(
         diverged run is flagged with its step, frozen, and never aborts the batch.
     on_step : called as ``on_step(n, N)`` after each step n = 1..N, for progress reports
         (it sees no state; the results are the same with or without it).
+    saturation : (V_max, W_max) above which an applied command counts as saturated in
+        the ``saturated_share`` of :data:`~linterp.core.cost.RUN_METRICS` (default: none).
     """
     Ts, N, pose0 = _check_inputs(controller, reference, pose0, n_steps, divergence_distance)
-    acc = CostAccumulator(window or CostWindow(), controller.batch, Ts)
+    acc = CostAccumulator(window or CostWindow(), controller.batch, Ts, saturation)
     state = plant.initial_state(pose0, speeds0)
     trace = _Trace(record, N, state)
     diverged_at = _closed_loop(

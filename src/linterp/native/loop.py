@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core.baselines import VFO, Kanayama
 from ..core.controllers import LinearInterpolation
-from ..core.cost import METRICS, CostWindow
+from ..core.cost import CostWindow, finish
 from ..core.engine import SimulationResult, _check_inputs
 from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
@@ -192,10 +192,10 @@ def _threads(threads) -> int:
     return int(threads)
 
 
-def window_metrics(met: np.ndarray, div: np.ndarray, wstart: np.ndarray) -> dict:
-    """The engine's metrics (core.cost.METRICS): +inf for diverged or never-reached runs."""
-    bad = (div >= 0) | (wstart < 0)
-    return {m: np.where(bad, np.inf, met[:, _M[m]]) for m in METRICS}
+def _metrics(met: np.ndarray, div: np.ndarray, wstart: np.ndarray) -> dict:
+    """The engine's metrics from the C sums, by the engine's own :func:`~linterp.core.cost.finish`."""
+    sums = {m: met[:, q] for m, q in _M.items()}
+    return finish(sums, div >= 0, wstart)
 
 
 def simulate(
@@ -210,10 +210,12 @@ def simulate(
     window: CostWindow | None = None,
     divergence_distance: float = 10.0,
     threads: int | None = None,
+    saturation=None,
 ) -> SimulationResult | None:
     """:func:`linterp.core.engine.simulate` in C, or None if not covered.
 
     ``threads``: threads for this call (default 1); the result is the same for every value.
+    ``saturation``: as for the numpy engine.
     """
     Ts, N, pose0 = _check_inputs(controller, reference, pose0, n_steps, divergence_distance)
     if unsupported(controller, plant, reference) is not None:
@@ -222,7 +224,7 @@ def simulate(
     B = controller.batch
     state0 = plant.initial_state(pose0, speeds0)
     refs, scale = _references(reference, N)
-    pack = _plant_pack(plant, N, Ts)
+    pack = _plant_pack(plant, N, Ts)[:4] + (saturation or (np.inf, np.inf),)
     batch = _Batch(controller, state0, refs, _rows_index(refs.shape[0], B, "the reference"),
                    scale, pack, _rows_index(pack[1].shape[0], B, "the plant"), N, Ts)  # fmt: skip
     cs0 = _controller_memory(controller, np.asarray(state0, dtype=float)[:3], reference)
@@ -237,7 +239,7 @@ def simulate(
         W=W if record else None,
         diverged_at=div,
         window_start=wstart,
-        values=window_metrics(met, div, wstart),
+        values=_metrics(met, div, wstart),
     )
 
 
@@ -271,8 +273,10 @@ def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
 
     ``scenarios`` are drawn scenarios (reference, pose0, speeds0, theta, deltas,
     disturbance_bound); ``plant`` carries the settings they share (saturations, substeps).
-    Each scenario's arrays are passed once, not once per candidate. Returns the columns of
-    :func:`linterp.tuning.robust.scenario_metrics`, or None if not covered.
+    Each scenario's arrays are passed once, not once per candidate. The cost window opens
+    where the error first falls to ``reach_distance``. Returns (metrics as
+    :meth:`SimulationResult.values <linterp.core.engine.SimulationResult>` holds them,
+    diverged_at, window_start), or None if not covered.
     """
     S = len(scenarios)
     if unsupported(controller, plant) is not None or controller.batch % S:
@@ -296,7 +300,7 @@ def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
     cs0 = _scenario_memory(controller, state0, scenarios, idx, N)
     window = CostWindow(0.0, reach_distance)
     met, div, wstart, *_ = _call(batch, cs0, window, divergence_distance, False, threads)
-    return _scenario_columns(met, div, wstart)
+    return _metrics(met, div, wstart), div, wstart
 
 
 def _with_theta(plant: Pioneer, theta: np.ndarray) -> Pioneer:
@@ -313,21 +317,6 @@ def _scenario_memory(ctrl, state0, scenarios, idx, N) -> np.ndarray:
             for f in _REF_FIELDS}  # fmt: skip
     head = Reference(scenarios[0].reference.Ts, name="head", **cols)
     return _controller_memory(ctrl, np.asarray(state0, dtype=float)[:3], head)
-
-
-def _scenario_columns(met, div, wstart) -> dict:
-    """robust.scenario_metrics' columns from the online sums."""
-    bad = div >= 0
-    controls = met[:, _M["controls"]]
-    return {
-        "cost_reach": np.where(bad | (wstart < 0), np.inf, met[:, _M["cost"]]),
-        "cost_whole": np.where(bad, np.inf, met[:, _M["cost_whole"]]),
-        "iae": np.where(bad, np.inf, met[:, _M["iae_whole"]]),
-        "effort": np.where(bad, np.inf, met[:, _M["effort_whole"]]),
-        "reached_at": wstart.astype(np.int64),
-        "diverged_at": div.astype(np.int64),
-        "saturated_share": met[:, _M["saturated"]] / np.maximum(controls, 1.0),
-    }
 
 
 # ----------------------------------------------------------------------------- one sample

@@ -109,12 +109,14 @@ class Pioneer:
             dw = np.clip(dw, -self.dw_max, self.dw_max)
         return np.stack([u * c - self.a * w * sn, u * sn + self.a * w * c, w, du, dw])
 
-    def step_reference(self, state, V, W, n, Ts):
-        """The plain RK4 of the full five-state system, stage by stage.
+    def step(self, state, V, W, n, Ts):
+        """RK4 of the full five-state system, stage by stage, ``substeps`` steps per Ts.
 
-        Kept as the readable definition of the integrator; :meth:`step` computes the
-        same numbers (bit for bit, tested) in far fewer array operations.
+        The readable definition of the integrator, vectorised over the batch; the compiled
+        closed loop's ``pioneer_step`` (linterp_plants.c) is the same arithmetic in C.
+        A single state (5,) or more batch axes are accepted too.
         """
+        state = np.asarray(state, dtype=float)
         if self.saturate:
             V = np.clip(V, -self.u_max, self.u_max)
             W = np.clip(W, -self.w_max, self.w_max)
@@ -130,128 +132,3 @@ class Pioneer:
                 s[3] = np.clip(s[3], -self.u_max, self.u_max)
                 s[4] = np.clip(s[4], -self.w_max, self.w_max)
         return s
-
-    def step(self, state, V, W, n, Ts):
-        """RK4 with ``substeps`` steps per Ts, restructured for speed (same arithmetic).
-
-        The right-hand side of (u, ω, ψ) does not depend on (x, y), so the RK4 stages of
-        (u, ω, ψ) are computed first, substep after substep, and the position stages
-        are never formed. Then cos ψ and sin ψ of all 4·substeps stages are taken in one
-        call each, and x, y advance by the RK4 weights substep by substep. Every
-        floating-point operation is one that :meth:`step_reference` performs, in the same
-        order, so the results are bit-identical (tested); the gain is far fewer and
-        allocation-free array operations on contiguous rows (docs/performance.md).
-        """
-        return self.step_numpy(state, V, W, n, Ts)
-
-    def step_numpy(self, state, V, W, n, Ts):
-        """The numpy implementation of :meth:`step`, whatever ``backend`` says."""
-        state = np.asarray(state, dtype=float)
-        if state.ndim != 2:  # one unbatched state (5,) or more batch axes: use (5, B) rows
-            flat = state.reshape(5, -1)
-            V = np.broadcast_to(V, state.shape[1:]).reshape(-1)
-            W = np.broadcast_to(W, state.shape[1:]).reshape(-1)
-            return self.step_numpy(flat, V, W, n, Ts).reshape(state.shape)
-        if self.saturate:
-            V = np.clip(V, -self.u_max, self.u_max)
-            W = np.clip(W, -self.w_max, self.w_max)
-        S = self._velocity_stages(state, V, W, Ts)
-        return self._advance_pose(state, S, Ts)
-
-    def _rhs_inplace(self, V, W, shape):
-        """d ← (u̇, ω̇, ω) at s = (u, ω, ψ), in place, with the accelerations clamped."""
-        t1, t2, t3, t4, t5, t6 = self.theta
-        drive_u = np.broadcast_to(np.asarray(V, dtype=float) / t1, shape)
-        drive_w = np.broadcast_to(np.asarray(W, dtype=float) / t2, shape)
-        c3, c4, c5, c6 = t3 / t1, t4 / t1, -(t5 / t2), t6 / t2
-        sat_acc, du_max, dw_max = self.saturate_accel, self.du_max, self.dw_max
-        mul, add, sub, vmax, vmin = np.multiply, np.add, np.subtract, np.maximum, np.minimum
-        t = np.empty(shape)
-
-        def rhs(s, d):
-            u, w = s[0], s[1]
-            du, dw = d[0], d[1]
-            # (c3·ω)·ω − c4·u + V/θ1 and (−c5·u)·ω − c6·ω + W/θ2, in _rhs's order
-            mul(c3, w, out=du)
-            mul(du, w, out=du)
-            mul(c4, u, out=t)
-            sub(du, t, out=du)
-            add(du, drive_u, out=du)
-            mul(c5, u, out=dw)
-            mul(dw, w, out=dw)
-            mul(c6, w, out=t)
-            sub(dw, t, out=dw)
-            add(dw, drive_w, out=dw)
-            if sat_acc:  # np.clip(x, lo, hi) is max(min(...)) elementwise: same values
-                vmin(vmax(du, -du_max, out=du), du_max, out=du)
-                vmin(vmax(dw, -dw_max, out=dw), dw_max, out=dw)
-            d[2] = w
-
-        return rhs
-
-    def _velocity_stages(self, state, V, W, Ts):
-        """S[4·j + i] = (u, ω, ψ) of RK4 stage i of substep j; S[4·m] the final state.
-
-        Rows (u, ω, ψ) are contiguous so that the stage updates and the RK4 combination act
-        on all three in one call each.
-        """
-        shape = state.shape[1:]
-        m = self.substeps
-        h = Ts / m
-        half_h, sixth_h = 0.5 * h, h / 6.0
-        sat, u_max, w_max = self.saturate, self.u_max, self.w_max
-        mul, add, vmax, vmin = np.multiply, np.add, np.maximum, np.minimum
-        rhs = self._rhs_inplace(V, W, shape)
-        S = np.empty((4 * m + 1, 3) + shape)
-        D = np.empty((4, 3) + shape)  # D[i]: the derivative (u̇, ω̇, ω) at stage i
-        t3_ = np.empty((3,) + shape)
-        t3b = np.empty((3,) + shape)
-        S[0, 0], S[0, 1], S[0, 2] = state[3], state[4], state[2]
-        for j in range(m):
-            r = 4 * j
-            s0 = S[r]
-            rhs(s0, D[0])
-            for i, c in ((1, half_h), (2, half_h), (3, h)):
-                add(s0, mul(c, D[i - 1], out=t3_), out=S[r + i])
-                rhs(S[r + i], D[i])
-            # s + (h/6)·(((k1 + 2·k2) + 2·k3) + k4)
-            mul(2.0, D[1], out=t3_)
-            add(D[0], t3_, out=t3_)
-            mul(2.0, D[2], out=t3b)
-            add(t3_, t3b, out=t3_)
-            add(t3_, D[3], out=t3_)
-            mul(sixth_h, t3_, out=t3_)
-            nxt = S[r + 4]
-            add(s0, t3_, out=nxt)
-            if sat:
-                vmin(vmax(nxt[0], -u_max, out=nxt[0]), u_max, out=nxt[0])
-                vmin(vmax(nxt[1], -w_max, out=nxt[1]), w_max, out=nxt[1])
-        return S
-
-    def _advance_pose(self, state, S, Ts):
-        """x, y by the RK4 weights of every stage's (u, ω, ψ); ψ, u, ω from the last stage."""
-        shape = state.shape[1:]
-        m = self.substeps
-        sixth_h = (Ts / m) / 6.0
-        U, Om, Psi = S[:, 0], S[:, 1], S[:, 2]
-        out = np.empty_like(state)
-        out[2], out[3], out[4] = Psi[4 * m], U[4 * m], Om[4 * m]
-        u, w, psi = U[: 4 * m], Om[: 4 * m], Psi[: 4 * m]
-        cos, sin = np.cos(psi), np.sin(psi)
-        for row, (first, second, sign) in enumerate(((cos, sin, -1.0), (sin, cos, 1.0))):
-            # ẋ = u cos ψ − a ω sin ψ,  ẏ = u sin ψ + a ω cos ψ at every stage
-            k = u * first
-            if sign < 0:
-                k -= (self.a * w) * second
-            else:
-                k += (self.a * w) * second
-            k = k.reshape((m, 4) + shape)
-            inc = k[:, 0] + 2.0 * k[:, 1]
-            inc += 2.0 * k[:, 2]
-            inc += k[:, 3]
-            inc *= sixth_h
-            pos = state[row].copy()
-            for j in range(m):
-                pos += inc[j]
-            out[row] = pos
-        return out

@@ -6,8 +6,8 @@ scenario s, with its own reference column, initial state, plant parameters θ1..
 disturbance. The loop runs over time only (the engine's), so the results do not depend
 on how the candidates are cut into chunks, on the number of workers or on the backend.
 
-Per scenario three costs are computed from the recorded run, with the engine's own
-arithmetic and summation order (so they equal the engine's metrics bit for bit):
+Per scenario three costs are accumulated online, costs-only (the compiled loop's or the
+numpy engine's :class:`~linterp.core.cost.CostAccumulator`, the same sums):
 
 * ``cost_reach`` — C^Φ of eq. (25) from the first sample where the position error is at
   most ``reach_distance`` (the paper's "when the robot reaches the desired trajectory");
@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.controllers import LinearInterpolation
+from ..core.cost import CostWindow
 from ..core.engine import simulate
 from ..core.families import family
 from ..core.trajectories import Reference
@@ -48,6 +49,7 @@ __all__ = [
     "cvar",
     "objective_values",
     "scenario_batch",
+    "scenario_columns",
     "run_block",
     "run_block_numpy",
     "evaluate",
@@ -214,51 +216,27 @@ def scenario_batch(sset: ScenarioSet, scenarios: list, reps: int):
     return ref, pose0, speeds0, plant
 
 
-def _sequential_sum(a: np.ndarray) -> np.ndarray:
-    # time-ordered running sum, the engine's accumulation order (bit for bit)
-    return np.cumsum(a, axis=0)[-1]
-
-
-def scenario_metrics(res, reach_distance: float, u_max: float, w_max: float) -> dict:
-    """Per-member costs of a recorded run (see the module docstring), the engine's arithmetic."""
-    N, Ts = res.n_steps, res.Ts
-    ex = res.x_ref - res.states[:, 0]
-    ey = res.y_ref - res.states[:, 1]
-    e2 = ex * ex + ey * ey
-    n = np.arange(N + 1)[:, None]
-    div = res.diverged_at
-    active = (div < 0) | (n < div)  # the engine stops counting at the divergence sample
-    near = active & (e2 <= reach_distance**2)
-    reached = near.any(axis=0)
-    start = np.where(reached, near.argmax(axis=0), -1)
-    in_reach = active & (n >= np.where(reached, start, N + 1))
-    bad = div >= 0
-    whole = _sequential_sum(np.where(active, 0.5 * e2, 0.0))
-    reach = _sequential_sum(np.where(in_reach, 0.5 * e2, 0.0))
-    iae = _sequential_sum(np.where(active, np.sqrt(e2) * Ts, 0.0))
-    act_c = active[:N]
-    vw = res.V * res.V + res.W * res.W
-    effort = _sequential_sum(np.where(act_c, vw * Ts, 0.0))
-    sat = act_c & ((np.abs(res.V) > u_max) | (np.abs(res.W) > w_max))
-    share = sat.sum(axis=0) / np.maximum(act_c.sum(axis=0), 1)
+def scenario_columns(values: dict, diverged_at: np.ndarray, window_start: np.ndarray) -> dict:
+    """The per-member columns of the module docstring from a run's metrics (either
+    engine's): the window opened at reach_distance gives ``cost_reach``."""
     return {
-        "cost_reach": np.where(bad | ~reached, np.inf, reach),
-        "cost_whole": np.where(bad, np.inf, whole),
-        "iae": np.where(bad, np.inf, iae),
-        "effort": np.where(bad, np.inf, effort),
-        "reached_at": start.astype(np.int64),
-        "diverged_at": div.astype(np.int64),
-        "saturated_share": share,
+        "cost_reach": values["cost"],
+        "cost_whole": values["cost_whole"],
+        "iae": values["iae_whole"],
+        "effort": values["effort_whole"],
+        "reached_at": np.asarray(window_start, dtype=np.int64),
+        "diverged_at": np.asarray(diverged_at, dtype=np.int64),
+        "saturated_share": values["saturated_share"],
     }
 
 
 def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: float) -> dict:
-    """Simulate ``controller`` (batch = candidates·S, member c·S + s) on the scenarios.
+    """Simulate ``controller`` (batch = candidates·S, member c·S + s) on the scenarios,
+    costs-only, every metric accumulated online.
 
-    The compiled loop runs it costs-only, every metric accumulated online
-    (:func:`linterp.native.loop.scenario_costs`); where it cannot (no extension, or a
-    controller it does not cover), the numpy engine records the runs and
-    :func:`scenario_metrics` derives the same columns from the traces.
+    The compiled loop runs it (:func:`linterp.native.loop.scenario_costs`, each scenario's
+    arrays passed once); where it cannot (no extension, or a controller it does not
+    cover), the numpy engine does (:func:`run_block_numpy`).
     """
     S = len(scenarios)
     if controller.batch % S:
@@ -277,20 +255,21 @@ def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: fl
                                   reach_distance=reach_distance,
                                   divergence_distance=sset.divergence_distance)  # fmt: skip
         if out is not None:
-            return out
+            return scenario_columns(*out)
     return run_block_numpy(sset, scenarios, controller, reach_distance)
 
 
 def run_block_numpy(sset: ScenarioSet, scenarios: list, controller, reach_distance: float):
-    """:func:`run_block` on the numpy engine: recorded runs, then :func:`scenario_metrics`."""
+    """:func:`run_block` on the numpy engine (the tiled batch of :func:`scenario_batch`)."""
     S = len(scenarios)
     ref, pose0, speeds0, plant = scenario_batch(sset, scenarios, controller.batch // S)
-    res = simulate(
-        controller, plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=True,
-        divergence_distance=sset.divergence_distance,
-    )  # fmt: skip
     pl = plant.plant if isinstance(plant, ActuatorDisturbance) else plant
-    return scenario_metrics(res, reach_distance, pl.u_max, pl.w_max)
+    res = simulate(
+        controller, plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=False,
+        window=CostWindow(0.0, reach_distance), divergence_distance=sset.divergence_distance,
+        saturation=(pl.u_max, pl.w_max),
+    )  # fmt: skip
+    return scenario_columns(res.values, res.diverged_at, res.window_start)
 
 
 # ----------------------------------------------------------------------------- evaluation
