@@ -42,7 +42,8 @@ import numpy as np
 from linterp.scenario.config import load_config
 from linterp.tuning import tune
 from linterp.tuning.backends import start_local_cluster
-from linterp.tuning.checkpoints import CheckpointRequest, default_chunk_size
+from linterp.io.checkpoints import CheckpointRequest
+from linterp.tuning.plan import default_chunk_size
 
 ROOT = Path(__file__).resolve().parents[1]
 

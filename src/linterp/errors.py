@@ -9,7 +9,7 @@ code 2.
 
 from __future__ import annotations
 
-__all__ = ["LinterpError", "WriteFailed", "bad_value"]
+__all__ = ["LinterpError", "WriteFailed", "bad_value", "check_count"]
 
 
 class LinterpError(ValueError):
@@ -32,3 +32,14 @@ class WriteFailed(LinterpError):
 def bad_value(param: str, allowed: str, got: object) -> LinterpError:
     """The one error template: ``"{param} must be {allowed}; got {got!r}"``."""
     return LinterpError(f"{param} must be {allowed}; got {got!r}", param=param)
+
+
+def check_count(name: str, value, low: int = 1, high: int | None = None) -> int:
+    """An integer parameter in [low, high] (bools refused), or the one error template."""
+    ok = isinstance(value, int) and not isinstance(value, bool)
+    if not ok and hasattr(value, "__index__") and not isinstance(value, bool):
+        value, ok = int(value), True
+    if not ok or value < low or (high is not None and value > high):
+        rng = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high}]"
+        raise bad_value(name, rng, value)
+    return int(value)

@@ -29,7 +29,7 @@ from typer.testing import CliRunner
 from linterp.cli import app
 from linterp.io.results import META_KEY, write_tune
 from linterp.scenario.config import load_config
-from linterp.tuning.sampling import tune
+from linterp.tuning.montecarlo import tune
 
 runner = CliRunner()
 LONG = "n" * 300  # longer than any file system's name limit (255 bytes)

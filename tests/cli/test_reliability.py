@@ -70,8 +70,8 @@ def test_an_output_that_is_a_symlink_stays_a_link(tmp_path):
 
 
 def test_resume_names_chunk_size_only_when_it_differs(tmp_path):
+    from linterp.io.checkpoints import Checkpoint
     from linterp.scenario.config import load_config
-    from linterp.tuning.checkpoints import Checkpoint
     from linterp.tuning.spec import resolve_run
 
     # an unfinished run of n = 4 in chunks of 2 (its manifest, no part yet)

@@ -13,14 +13,8 @@ from helpers import small_config
 import linterp
 from linterp.errors import LinterpError
 from linterp.io import results as results_mod
-from linterp.io.results import (
-    ensure_writable_dir,
-    ensure_writable_file,
-    find_tune_files,
-    read_tune,
-    tune_filename,
-    write_tune,
-)
+from linterp.io.names import find_tune_files, tune_filename
+from linterp.io.results import ensure_writable_dir, ensure_writable_file, read_tune, write_tune
 from linterp.scenario.config import config_from_dict
 from linterp.tuning import tune
 

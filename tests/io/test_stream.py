@@ -14,10 +14,12 @@ import pyarrow.parquet as pq
 import pytest
 from helpers import ROOT, TABLE1, small_config
 
-from linterp.io import stream
+from linterp.io import tables
+from linterp.io.checkpoints import CheckpointRequest
 from linterp.io.results import read_tune, tune_table, write_tune
-from linterp.tuning.checkpoints import CheckpointRequest, _InOrder
-from linterp.tuning.sampling import run_tune
+from linterp.tuning import stream
+from linterp.tuning.montecarlo import run_tune
+from linterp.tuning.scheduler import _InOrder
 from linterp.tuning.spec import resolve_run
 
 
@@ -227,7 +229,7 @@ def test_the_streamed_history_is_the_whole_table_history(tmp_path, monkeypatch, 
     path, _ = stream.stream_tune(spec, tmp_path)
     gains, meta = ["k", "K1"], {"method": "random", "n": 40}
     whole = write_history(history_of_table(path, spec.draw_columns, gains), meta, tmp_path / "a")
-    streamed = stream.stream_history(path, spec.draw_columns, gains, meta, tmp_path / "b")
+    streamed = tables.stream_history(path, spec.draw_columns, gains, meta, tmp_path / "b")
     assert pq.read_table(streamed).equals(pq.read_table(whole), check_metadata=True)
     if row_group >= spec.n:  # one row group: the very bytes
         assert streamed.read_bytes() == whole.read_bytes()

@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 import linterp as L
+from linterp import tuning
 from linterp.core.controllers import LinearInterpolation
 from linterp.core.cost import METRICS
 from linterp.errors import LinterpError
 from linterp.plants import kernel
 from linterp.scenario import Scenario
 from linterp.scenario.config import load_config
-from linterp.tuning import sampling as tuning
+from linterp.tuning.sampling import use_kernel
 from linterp.tuning.spec import resolve_run
 
 pytestmark = pytest.mark.skipif(not kernel.available(), reason="numba not installed")
@@ -114,7 +115,7 @@ def test_run_chunk_kernel_equals_numpy_path(monkeypatch, controller, p):
     draws = tuning.draw(spec)
     fast = tuning.run_chunk(spec, draws, threads=2)
     monkeypatch.setenv("LINTERP_KERNEL", "0")
-    assert not tuning.kernel_enabled()
+    assert not use_kernel(spec)
     slow = tuning.run_chunk(spec, draws)
     assert fast.keys() == slow.keys()
     for k in fast:

@@ -19,8 +19,8 @@ from typer.testing import CliRunner
 
 from linterp.cli import app
 from linterp.errors import LinterpError
+from linterp.io.checkpoints import Checkpoint, config_hash
 from linterp.scenario.config import load_config
-from linterp.tuning.checkpoints import Checkpoint, config_hash
 from linterp.tuning.plan import ChunkPlan, default_chunk_size
 
 runner = CliRunner()
@@ -313,7 +313,7 @@ def test_a_failing_chunk_fails_the_run_and_writes_no_table(tmp_path, capsys):
     from custom_family import FAILS_LATE
 
     from linterp.cli.tune import _run_one
-    from linterp.io.runs import plan_run_files
+    from linterp.tuning.runs import plan_run_files
     from linterp.tuning.spec import resolve_run
 
     cfg = load_config(TABLE1, SHORT)

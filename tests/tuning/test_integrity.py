@@ -8,9 +8,9 @@ from helpers import TABLE1
 from typer.testing import CliRunner
 
 from linterp.cli import app
+from linterp.io.checkpoints import Checkpoint, CheckpointRequest, content_hash
 from linterp.scenario.config import load_config
-from linterp.tuning.checkpoints import Checkpoint, CheckpointRequest, content_hash
-from linterp.tuning.sampling import run_tune
+from linterp.tuning.montecarlo import run_tune
 from linterp.tuning.spec import resolve_run
 
 runner = CliRunner()

@@ -19,10 +19,12 @@ import pytest
 from helpers import ROOT, small_config
 
 import linterp.tuning.progress as progress_mod
+from linterp.io.checkpoints import CheckpointRequest
 from linterp.plants import kernel
-from linterp.tuning.checkpoints import CheckpointRequest, run_planned
+from linterp.tuning.montecarlo import run_tune
 from linterp.tuning.progress import StepReport, Tally
-from linterp.tuning.sampling import draw_rows, run_rows, run_tune
+from linterp.tuning.sampling import draw_rows, run_rows
+from linterp.tuning.scheduler import run_planned
 from linterp.tuning.spec import resolve_run
 
 N = 600  # one chunk of 600 sims: every count before the last is inside that chunk
@@ -92,7 +94,7 @@ import json, sys
 sys.path.insert(0, {tests!r})
 from helpers import small_config
 import linterp.tuning.progress as P
-from linterp.tuning.sampling import run_tune
+from linterp.tuning.montecarlo import run_tune
 from linterp.tuning.spec import resolve_run
 P.REPORT_INTERVAL = 0.0
 spec = resolve_run(small_config(), 2, n=800, jobs=2, backend="loky", chunk_size=400)
@@ -181,8 +183,8 @@ class _Sink:
     def __init__(self):
         self.plan, self.got = None, []
 
-    def start(self, plan):
-        self.plan = plan
+    def start(self, spec, extra):
+        self.plan = spec.plan
 
     def add(self, index, part):
         self.got.append((index, part))

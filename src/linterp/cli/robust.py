@@ -8,7 +8,7 @@ used in tuning) and reports the cost distribution, the divergences and a Clopper
 bound on the probability that the cost exceeds a threshold. docs/robust-tuning.md.
 
 The library parts are :mod:`linterp.scenario.sets`, :mod:`linterp.tuning.robust` and
-:mod:`linterp.io.validation`; this module only parses, runs and prints.
+:mod:`linterp.tuning.validation`; this module only parses, runs and prints.
 """
 
 from __future__ import annotations
@@ -148,7 +148,7 @@ def robust_tune(ps, cfg, overrides: dict, *, scenario_set, resume, n_scenarios, 
                      reach_distance=reach_distance, options=options,
                      max_saturated_share=max_saturated_share,
                      chunk_size=overrides.get("chunk_size"))  # fmt: skip
-    from ..io.runs import check_new_files
+    from ..io.results import check_new_files
 
     stems = [out_dir / _robust_stem(sset, spec, method, pair, tag) for spec in specs]
     check_new_files([f"{s}_{x}.parquet" for s in stems for x in ("matrix", "candidates", "history")],
@@ -288,7 +288,8 @@ def validate(
     ),
 ):
     """Held-out validation of tuned gains on fresh scenarios of a scenario set."""
-    from ..io.validation import validate_gains, write_validation
+    from ..io.results import write_validation
+    from ..tuning.validation import validate_gains
 
     _check_validate(sim, best, seed, cost, confidence, threshold)
     summary, table = validate_gains(gains, sim, scenario_set, n_scenarios, seed, cost,

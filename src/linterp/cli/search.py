@@ -28,7 +28,7 @@ def history_meta(spec, method: str, budget: int, **more) -> dict:
 def write_random_history(spec, table_path: Path) -> Path:
     """The random search's history, from its finished results table (row group by row
     group: memory does not grow with n)."""
-    from ..io.stream import stream_history
+    from ..io.tables import stream_history
 
     gains = ["k", *(f"K{j + 1}" for j in range(spec.p))] if spec.controller == "li" else []
     target = table_path.with_name(table_path.stem + "_history.parquet")
@@ -38,7 +38,7 @@ def write_random_history(spec, table_path: Path) -> Path:
 
 
 def _stem(spec, method: str, pair: bool) -> str:
-    from ..io.results import search_stem
+    from ..io.names import search_stem
 
     return search_stem(spec.p, spec.v_law, spec.controller, method, pair)
 
@@ -47,8 +47,7 @@ def search_locked(specs, out_dir: Path, method: str, *, pair: bool, overwrite: b
                   population: int | None = None, show: bool = False) -> None:  # fmt: skip
     """Run ``method`` for every spec (its n is the budget); write both tables per p.
     ``show``: a progress bar of the candidates evaluated, batch by batch."""
-    from ..io.results import write_history, write_tune
-    from ..io.runs import check_new_files
+    from ..io.results import check_new_files, write_history, write_tune
     from ..tuning.search import history_columns, search_single
 
     stems = [out_dir / _stem(spec, method, pair) for spec in specs]

@@ -130,8 +130,8 @@ def _checkpoint_guard(files):
 
 
 def _run_one(files, out_dir: Path, show: bool) -> None:
-    from ..io.stream import stream_tune
     from ..tuning.sampling import compiles_kernel
+    from ..tuning.stream import stream_tune
     from .search import write_random_history
 
     spec = files.spec
@@ -259,7 +259,7 @@ def tune(
 ):
     """Monte Carlo tuning (paper Sec. 4.1): n random root sets per p, one Parquet file per p."""
     from .._files import locked_dir
-    from ..tuning.sampling import parse_p
+    from ..tuning.montecarlo import parse_p
     from ..tuning.spec import resolve_run
 
     ps = parse_p(p)
@@ -297,7 +297,7 @@ def _shows(quiet: bool) -> bool:
 def _out_dir(specs, out: Path) -> Path:
     """``out``, created and proved writable, once its disk is known to hold the run."""
     from .._files import ensure_writable_dir
-    from ..io.stream import check_table_disk
+    from ..tuning.stream import check_table_disk
 
     check_table_disk(specs, out)  # before `out` is created
     return ensure_writable_dir(out)
@@ -346,7 +346,7 @@ def _check_search(resume: bool, backend: str) -> None:
 
 
 def _tune_locked(specs, out_dir: Path, modes: tuple[bool, bool], jobs: int, quiet: bool) -> None:
-    from ..io.runs import plan_run_files
+    from ..tuning.runs import plan_run_files
 
     resume, overwrite = modes
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import LinterpError
+from ..io.names import robust_candidates
 from ..report.robust import export_best_gains
 
-__all__ = ["ROBUST_STEMS", "gains_directory", "gains_file_overrides"]
-
-ROBUST_STEMS = ("li_p0", "li_p1", "li_p2", "vfo_p0", "kanayama_p0")
+__all__ = ["gains_directory", "gains_file_overrides"]
 
 
 def gains_directory(gains: str, results: Path | None, scenario_set: str = "robust") -> Path:
@@ -21,9 +20,7 @@ def gains_directory(gains: str, results: Path | None, scenario_set: str = "robus
     if gains == "table1":
         return base
     if gains == "robust":
-        files = [
-            base / "robust" / f"tune_{scenario_set}_{s}_candidates.parquet" for s in ROBUST_STEMS
-        ]
+        files = robust_candidates(base / "robust", scenario_set)
         present = [f for f in files if f.is_file()]
         if not present:
             raise LinterpError(

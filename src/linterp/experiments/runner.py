@@ -38,7 +38,8 @@ from ..core.controllers import LinearInterpolation
 from ..core.engine import SimulationResult
 from ..core.gains import gains_from_roots
 from ..errors import LinterpError
-from ..io.results import best_from_tuning, tune_filename, write_frame
+from ..io.names import tune_filename
+from ..io.results import best_from_tuning, write_frame
 from ..plants import Pioneer
 from ..report.experiments import LABELS, plot_experiment
 from ..scenario.scenario import Scenario

@@ -9,9 +9,7 @@ split. It holds no wall-clock time, so the same run writes the same bytes (a re-
 ``make table1`` leaves ``git status`` clean); with ``SOURCE_DATE_EPOCH`` set, that time
 is recorded as ``created``.
 
-File names never overlap under a glob: ``tune_li_{v_law}_p{p}.parquet`` for the LI
-controller (``tune_li_lsq_p2.parquet``, ``tune_li_paper_p2.parquet``) and
-``tune_{controller}_p{p}.parquet`` for the others (``tune_vfo_p0.parquet``).
+The file names are those of :mod:`linterp.io.names`.
 
 Writes are atomic: the table goes to a temporary file in the destination directory and
 is then renamed over the target with ``os.replace``, so an interrupted run never leaves
@@ -24,7 +22,6 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -34,11 +31,11 @@ from .._files import atomic_path, ensure_writable_dir, ensure_writable_file
 from .._version import __version__
 from ..core.cost import METRICS
 from ..errors import LinterpError
+from .checkpoints import config_hash
+from .names import TUNE_RE, tune_filename, validation_stem
 
 __all__ = [
     "META_KEY",
-    "tune_filename",
-    "tune_tag",
     "created_time",
     "tune_columns",
     "tune_frame",
@@ -52,7 +49,6 @@ __all__ = [
     "write_tune",
     "read_tune",
     "check_tune_file",
-    "find_tune_files",
     "ensure_writable_dir",
     "ensure_writable_file",
     "atomic_path",
@@ -60,48 +56,18 @@ __all__ = [
     "write_frame",
     "read_frame",
     "best_from_tuning",
-    "search_stem",
     "columns_table",
     "write_columns",
     "write_history",
     "history_of_table",
     "family_of",
+    "check_new_files",
+    "completed_table_matches",
+    "describe_table",
+    "write_validation",
 ]
 
 META_KEY = b"linterp"
-
-_TUNE_RE = re.compile(r"^tune_(?P<tag>[a-z][a-z0-9-]*(?:_[a-z][a-z0-9-]*)?)_p(?P<p>\d+)\.parquet$")
-
-
-def tune_tag(v_law: str | None = "lsq", controller: str = "li") -> str:
-    """The part of a results file name before ``_p{p}``: ``li_lsq``, ``li_paper``, ``vfo``."""
-    if controller == "li":
-        return f"li_{v_law or 'lsq'}"
-    return controller
-
-
-def tune_filename(p: int, v_law: str | None = "lsq", controller: str = "li") -> str:
-    """``tune_li_{v_law}_p{p}.parquet`` for the LI controller, ``tune_{controller}_p{p}.parquet``
-    for the others: ``tune_li_lsq_p2.parquet``, ``tune_li_paper_p2.parquet``,
-    ``tune_vfo_p0.parquet``. No glob of one kind matches another (``tune_li_lsq_p*``
-    never matches a ``paper`` file)."""
-    return f"tune_{tune_tag(v_law, controller)}_p{p}.parquet"
-
-
-def find_tune_files(
-    directory: str | Path, v_law: str | None = "lsq", controller: str = "li"
-) -> dict[int, Path]:
-    """{p: path} of the results files of one controller and V law in ``directory``."""
-    out = {}
-    d = Path(directory)
-    if not os.path.isdir(d):  # False for any failure, a name too long included
-        return out
-    tag = tune_tag(v_law, controller)
-    for f in sorted(d.iterdir()):
-        m = _TUNE_RE.match(f.name)
-        if m and m.group("tag") == tag:
-            out[int(m.group("p"))] = f
-    return dict(sorted(out.items()))
 
 
 def write_table(table, target: str | Path) -> Path:
@@ -115,8 +81,8 @@ def write_table(table, target: str | Path) -> Path:
 
 
 def tune_columns(result) -> dict[str, np.ndarray]:
-    """The results table of a :class:`~linterp.tuning.sampling.TuneResult`, column by column
-    (:meth:`~linterp.tuning.sampling.TuneResult.table_columns`)."""
+    """The results table of a :class:`~linterp.tuning.montecarlo.TuneResult`, column by column
+    (:meth:`~linterp.tuning.montecarlo.TuneResult.table_columns`)."""
     return result.table_columns()
 
 
@@ -134,23 +100,13 @@ def tune_table(result):
 
 
 def tune_columns_table(cols: dict[str, np.ndarray], meta: dict):
-    """A pyarrow Table of results-table columns (:func:`~linterp.tuning.sampling.
+    """A pyarrow Table of results-table columns (:func:`~linterp.tuning.montecarlo.
     table_columns`) with ``meta`` as its linterp metadata: the one conversion every
     results table goes through, whole or one row group at a time (no pandas)."""
     from .. import _arrow
 
     blob = json.dumps(meta, sort_keys=True).encode()
     return _arrow.table(cols, strings=_STRING_COLUMNS, metadata={META_KEY: blob})
-
-
-def search_stem(p: int, v_law: str | None, controller: str, method: str = "random",
-                pair: bool = False) -> str:  # fmt: skip
-    """The name of a search's files without ``.parquet``: ``tune_li_lsq_p2`` for the
-    paper's random search (its table is :func:`tune_filename`), ``tune_li_lsq_p2_cmaes``,
-    ``tune_li_lsq_p2_tpe_pair`` (a complex root pair) for the others. Only the random
-    search's table matches the pattern the report reads as Table 1."""
-    stem = f"tune_{tune_tag(v_law, controller)}_p{p}"
-    return stem + ("" if method == "random" else f"_{method}") + ("_pair" if pair else "")
 
 
 def columns_table(cols: dict, meta: dict):
@@ -280,7 +236,7 @@ def read_tune(path: str | Path, exact_rows: bool = False):
         raise LinterpError(f"results file '{path}' has no linterp metadata")
     meta = _tune_metadata(path, raw)
     df = table.to_pandas()
-    if _TUNE_RE.match(path.name):  # a per-simulation tuning table (not, e.g., candidates)
+    if TUNE_RE.match(path.name):  # a per-simulation tuning table (not, e.g., candidates)
         check_tune_file(path, df, meta, exact_rows)
     return df, meta
 
@@ -368,7 +324,7 @@ def check_tune_file(path: str | Path, df, meta: dict, exact_rows: bool = False) 
     import pandas as pd
 
     path = Path(path)
-    m = _TUNE_RE.match(path.name)
+    m = TUNE_RE.match(path.name)
     if m is not None:
         named = tune_filename(meta["p"], meta["v_law"], meta["controller"])
         if named != path.name:
@@ -466,3 +422,52 @@ def best_from_tuning(path: str | Path, columns: list[str]) -> tuple[dict, str] |
     sim = int(row["sim"]) if "sim" in df.columns else int(ok["cost"].idxmin())
     vals = {c: float(row[c]) for c in columns}
     return vals, f"{path} (best of {len(df)} runs: sim {sim}, cost {row['cost']:.4g})"
+
+
+def completed_table_matches(path: str | Path, identity: dict) -> bool:
+    """True if ``path`` is a finished results file of exactly this run (for resume)."""
+    path = Path(path)
+    if not path.exists():
+        return False
+    try:  # the footer only: no column is read, no pandas imported
+        meta, rows, names = read_tune_meta(path)
+    except LinterpError:
+        return False
+    same = all(meta.get(k) == identity[k] for k in ("seed", "p", "n", "v_law", "controller"))
+    return (
+        same
+        and config_hash(meta.get("config", {})) == config_hash(identity["config"])
+        and rows == identity["n"]
+        and set(tune_columns_of(meta)) <= set(names)
+    )
+
+
+def describe_table(path: Path) -> str:
+    """What an existing results file holds, for the refusal message."""
+    try:
+        meta, _, _ = read_tune_meta(path)
+    except LinterpError:
+        return "not a readable results file"
+    return f"n = {meta.get('n')}, seed = {meta.get('seed')}, v_law = {meta.get('v_law')}"
+
+
+def check_new_files(paths, *, overwrite: bool) -> None:
+    """Refuse to replace any of ``paths`` without ``overwrite`` (checked before any work)."""
+    for path in map(Path, paths):
+        if path.exists() and not overwrite:
+            raise LinterpError(
+                f"results file '{path}' exists; pass `overwrite` to replace it",
+                param="overwrite",
+            )
+
+
+def write_validation(summary: dict, table, out: str | Path) -> Path:
+    """``validate_{label}.parquet`` (per scenario) and ``.json`` (summary) in ``out``;
+    returns the JSON path."""
+    out_dir = ensure_writable_dir(out)
+    stem = validation_stem(summary["label"])
+    write_frame(table, summary, out_dir / f"{stem}.parquet")
+    target = out_dir / f"{stem}.json"
+    with atomic_path(target) as tmp:
+        tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    return target

@@ -119,10 +119,9 @@ def plot_convergence(df, path: str | Path, title: str, targets: dict | None = No
 def convergence_section(results: Path, out: Path, v_law: str, ps: list[int]) -> str:
     """report.md's convergence section: the history tables of the reported runs (LI, this
     V law, these p) in ``results``, every method found; empty when there are none."""
-    from ..io.results import tune_tag
+    from ..io.names import history_paths
 
-    stems = [f"tune_{tune_tag(v_law, 'li')}_p{p}" for p in ps]
-    paths = sorted(f for s in stems for f in results.glob(f"{s}*_history.parquet"))
+    paths = history_paths(results, v_law, ps)
     paths = [f for f in paths if "_pair" not in f.name]
     if not paths:
         return ""

@@ -15,7 +15,8 @@ import numpy as np
 
 from .._files import atomic_path
 from ..errors import LinterpError
-from ..io.results import read_tune, tune_filename, write_frame
+from ..io.names import robust_candidates_glob, tune_filename, validation_glob
+from ..io.results import read_tune, write_frame
 from .plots import pyplot, save_figure
 from .windows import windows_markdown
 
@@ -52,7 +53,7 @@ def _controller(meta: dict) -> str:
 def tuning_rows(directory: str | Path) -> list[dict]:
     """One row per robust tuning file: budget, time, memory, best gains per objective."""
     rows = []
-    for f in sorted(Path(directory).glob("tune_*_candidates.parquet")):
+    for f in sorted(Path(directory).glob(robust_candidates_glob())):
         df, meta = read_tune(f)
         best = {}
         for obj in ("mean", "cvar:0.9", "max"):
@@ -77,7 +78,7 @@ def validation_rows(directory: str | Path) -> dict[str, dict]:
     import pandas as pd
 
     out = {}
-    for f in sorted(Path(directory).glob("validate_*.json")):
+    for f in sorted(Path(directory).glob(validation_glob())):
         s = json.loads(f.read_text())
         table = pd.read_parquet(f.with_suffix(".parquet"))
         for col in ("cost_whole", "iae"):

@@ -16,7 +16,8 @@ import numpy as np
 
 from .._files import atomic_path, ensure_writable_dir
 from ..errors import LinterpError
-from ..io.results import find_tune_files, read_tune, tune_filename
+from ..io.names import find_tune_files, tune_filename
+from ..io.results import read_tune
 from .convergence import convergence_section
 from .html import write_html
 from .plots import PAPER_MINIMA, cost_vs_roots, fig2

@@ -7,9 +7,9 @@ before dispatch, so the chunking changes only the wall time, never a bit of the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from ..errors import LinterpError, bad_value
+from ..errors import LinterpError, check_count
+from ..io.checkpoints import ChunkPlan
 
 __all__ = [
     "MAX_DEFAULT_CHUNK",
@@ -26,17 +26,6 @@ __all__ = [
 MAX_DEFAULT_CHUNK = 2500
 
 
-def check_count(name: str, value, low: int = 1, high: int | None = None) -> int:
-    """An integer parameter in [low, high] (bools refused), or the one error template."""
-    ok = isinstance(value, int) and not isinstance(value, bool)
-    if not ok and hasattr(value, "__index__") and not isinstance(value, bool):
-        value, ok = int(value), True
-    if not ok or value < low or (high is not None and value > high):
-        rng = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high}]"
-        raise bad_value(name, rng, value)
-    return int(value)
-
-
 def available_memory() -> int | None:
     """Bytes of memory available to a new allocation (Linux ``MemAvailable``), or None."""
     try:
@@ -51,7 +40,7 @@ def available_memory() -> int | None:
 
 # The library's run_tune assembles the table in memory: its columns (8 bytes a value), the
 # arrow table written from them, and the status strings — about three copies. (`linterp
-# tune` streams it to disk instead: linterp.io.stream, checked by check_table_disk.)
+# tune` streams it to disk instead: linterp.tuning.stream, checked by check_table_disk.)
 _TABLE_COPIES = 3
 
 
@@ -83,33 +72,3 @@ def default_chunk_size(n: int, jobs: int) -> int:
     against 0.28 s for chunks of 250 and 0.40 s for chunks of 125.
     """
     return max(1, min(MAX_DEFAULT_CHUNK, math.ceil(n / max(1, jobs))))
-
-
-@dataclass(frozen=True)
-class ChunkPlan:
-    """Sims ``[lo, hi)`` of each chunk: consecutive, ``chunk_size`` each, the last one shorter."""
-
-    n: int
-    chunk_size: int
-
-    def __post_init__(self):
-        check_count("n", self.n)
-        check_count("chunk_size", self.chunk_size)
-
-    @property
-    def n_chunks(self) -> int:
-        return math.ceil(self.n / self.chunk_size)
-
-    def bounds(self, index: int) -> tuple[int, int]:
-        lo = index * self.chunk_size
-        return lo, min(self.n, lo + self.chunk_size)
-
-    def __iter__(self):
-        return (self.bounds(i) for i in range(self.n_chunks))
-
-    def to_json(self) -> dict:
-        return {"n": self.n, "chunk_size": self.chunk_size, "n_chunks": self.n_chunks}
-
-    @classmethod
-    def from_json(cls, d: dict) -> ChunkPlan:
-        return cls(int(d["n"]), int(d["chunk_size"]))

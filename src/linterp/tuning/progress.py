@@ -7,7 +7,7 @@ how a chunk's rows are grouped, or who is told how far they are, changes nothing
 
 * **pieces** — the compiled kernel in this process (local ``jobs``, as numba threads)
   gets each chunk as pieces of a few kernel blocks per thread
-  (:func:`~linterp.tuning.checkpoints.run_planned`'s ``piece``); a finished piece counts
+  (:func:`~linterp.tuning.scheduler.run_planned`'s ``piece``); a finished piece counts
   its simulations exactly. The part files stay one per chunk.
 * **steps** — the numpy engine steps all runs of a chunk together, so they all finish at
   the chunk's last step; its ``on_step`` hook reports the share of the steps done, and a

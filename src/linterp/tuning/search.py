@@ -3,7 +3,7 @@
 :func:`search_single` evaluates candidates on the run's scenario (the Table 1 run), as
 ``linterp tune`` does; :func:`search_set` on S scenarios of a scenario set with a robust
 objective, as ``linterp tune --scenario-set`` does. Both return the run's usual result
-(a :class:`~linterp.tuning.sampling.TuneResult` or a
+(a :class:`~linterp.tuning.montecarlo.TuneResult` or a
 :class:`~linterp.tuning.robust.RobustResult`, with one row per candidate, in the order
 evaluated) and the search's :class:`~linterp.tuning.optimize.Trace`, from which
 :func:`history_columns` makes the history table every method writes.
@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from .montecarlo import TuneResult
 from .optimize import Trace, method_seed, optimise, search_space
 from .plan import ChunkPlan
 from .robust import (
@@ -25,7 +26,7 @@ from .robust import (
     parse_objective,
     robust_objective,
 )
-from .sampling import TuneResult, _kernel_threads, draw_rows, run_chunk
+from .sampling import _kernel_threads, draw_rows, run_chunk
 from .spec import RunSpec
 
 __all__ = ["search_single", "search_set", "history_columns", "SetEvaluator", "concat_robust"]
@@ -42,7 +43,7 @@ def search_single(
     ``progress(k)`` hears the candidates evaluated so far, after each batch."""
     t0 = time.perf_counter()
     spec = _sized(spec, budget)
-    threads = _kernel_threads(spec, draw_rows(spec, 0, 1)) or 1
+    threads = _kernel_threads(spec) or 1
 
     def evaluate_single(draws: np.ndarray) -> dict:
         return run_chunk(spec, draws, threads=threads)

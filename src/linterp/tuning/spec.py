@@ -24,7 +24,7 @@ __all__ = ["MAX_N", "MAX_P", "RunSpec", "resolve_run"]
 
 MAX_P = 20  # integrators; the triangular gain system stays well conditioned far beyond
 # simulations per p: the real bound is where the table goes, checked against the machine
-# (in memory: run_tune's check_table_memory; on disk: io.stream.check_table_disk, for
+# (in memory: run_tune's check_table_memory; on disk: tuning.stream.check_table_disk, for
 # `linterp tune`); this only keeps the numbers sane
 MAX_N = 10**12
 

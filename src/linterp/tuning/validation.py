@@ -8,16 +8,17 @@ divergences, Clopper–Pearson bound on P(cost > threshold)). docs/robust-tuning
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_path, ensure_writable_dir
+from .._files import ensure_writable_dir
 from ..errors import LinterpError
+from ..io.names import check_label
+from ..io.results import family_of, read_tune
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
-from ..tuning.robust import (
+from .robust import (
     METRIC_COLUMNS,
     check_run,
     check_scenario_memory,
@@ -25,9 +26,8 @@ from ..tuning.robust import (
     evaluate,
     validation_summary,
 )
-from .results import family_of, read_tune, write_frame
 
-__all__ = ["validate_gains", "write_validation"]
+__all__ = ["validate_gains"]
 
 
 def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
@@ -52,24 +52,6 @@ def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
     )
 
 
-# the longest file name most file systems allow (ext4, xfs, btrfs, tmpfs: 255 bytes)
-_NAME_MAX = 255
-
-
-def _check_label(label: str, gains: Path) -> None:
-    """The label names validate_{label}.parquet/.json: a plain file name that fits."""
-    what = f"label {label!r}" + ("" if label != gains.stem else " (the gains file's name)")
-    if not label or label in (".", "..") or "/" in label or "\0" in label:
-        raise LinterpError(f"{what} must be a plain file name", param="label")
-    size = len(f"validate_{label}.parquet".encode())
-    if size > _NAME_MAX:
-        raise LinterpError(
-            f"label is too long: validate_{{label}}.parquet would be a {size}-byte file name, "
-            f"at most {_NAME_MAX}",
-            param="label",
-        )
-
-
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None):  # fmt: skip
     """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
@@ -86,7 +68,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
             "robust *_candidates.parquet",
             param="gains",
         )
-    _check_label(label or gains.stem, gains)
+    check_label(label or gains.stem, gains.stem)
     df, meta = read_tune(gains)
     sset = load_scenario_set(scenario_set)
     controller, p = meta["controller"], int(meta["p"])
@@ -126,15 +108,3 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
     )  # fmt: skip
     return summary, table
-
-
-def write_validation(summary: dict, table, out: str | Path) -> Path:
-    """``validate_{label}.parquet`` (per scenario) and ``.json`` (summary) in ``out``;
-    returns the JSON path."""
-    out_dir = ensure_writable_dir(out)
-    stem = f"validate_{summary['label']}"
-    write_frame(table, summary, out_dir / f"{stem}.parquet")
-    target = out_dir / f"{stem}.json"
-    with atomic_path(target) as tmp:
-        tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-    return target

@@ -1,18 +1,18 @@
-"""Chunked checkpoints of a tuning run: manifest, part files, resume.
+"""Chunked checkpoints of a tuning run on disk: chunk plan, manifest, part files.
 
-A run's chunks (its :class:`~linterp.tuning.plan.ChunkPlan`) are written by the parent,
-each as ``part-NNNNN.parquet`` in the checkpoint directory (temporary file, then
-``os.replace``, so a killed run leaves whole parts or none), next to ``manifest.json``
-which records the run's identity (:meth:`RunSpec.identity`): the config hash (and the
+A run's chunks (its :class:`ChunkPlan`) are written by the parent, each as
+``part-NNNNN.parquet`` in the checkpoint directory (temporary file, then ``os.replace``,
+so a killed run leaves whole parts or none), next to ``manifest.json`` which records the
+run's identity (:meth:`~linterp.tuning.spec.RunSpec.identity`): the config hash (and the
 resolved config, to name the keys that differ), seed, p, n, v-law, controller and the
 chunk plan.
 
 A resume reopens the directory, refuses a manifest that describes a different run
 (naming what differs), verifies every part (row count, config hash, chunk bounds, sim
-indices and the draws, which the parent redraws from the seed) and computes only the
-chunks that are missing. Because every random number is drawn by the parent before
-dispatch, a resumed run's table is identical, row for row and bit for bit, to an
-uninterrupted one.
+indices and the draws, which the parent redraws from the seed) and keeps only the
+verified ones. Because every random number is drawn from the seed, a resumed run's table
+is identical, row for row and bit for bit, to an uninterrupted one. The scheduler that
+runs the missing chunks is :mod:`linterp.tuning.scheduler`.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,23 +30,20 @@ import numpy as np
 
 from .. import _arrow
 from .._files import atomic_path
-from ..errors import LinterpError, WriteFailed
-from .backends import map_chunks
-from .plan import ChunkPlan
-from .progress import Tally, step_reports
+from ..errors import LinterpError, WriteFailed, check_count
+from .names import MANIFEST, part_name
 
 __all__ = [
     "FORMAT",
     "MANIFEST",
     "Checkpoint",
     "CheckpointRequest",
-    "Collect",
+    "ChunkPlan",
     "config_hash",
-    "run_planned",
+    "content_hash",
 ]
 
 FORMAT = "linterp-tune-checkpoint/1"
-MANIFEST = "manifest.json"
 _PART_META = b"linterp_checkpoint"
 _IDENTITY_KEYS = ("seed", "p", "n", "v_law", "controller")
 
@@ -102,6 +99,41 @@ def _diff_keys(a: Any, b: Any, prefix: str = "") -> list[str]:
             keys += _diff_keys(a.get(k), b.get(k), f"{prefix}{k}.")
         return keys
     return [] if a == b else [prefix.rstrip(".")]
+
+
+@dataclass(frozen=True)
+class ChunkPlan:
+    """Sims ``[lo, hi)`` of each chunk: consecutive, ``chunk_size`` each, the last one shorter.
+
+    How a run of n simulations is cut is recorded in its checkpoint's manifest; every
+    simulation of a batch is independent and every random number comes from the seed, so
+    the chunking changes only the wall time, never a bit of the results.
+    """
+
+    n: int
+    chunk_size: int
+
+    def __post_init__(self):
+        check_count("n", self.n)
+        check_count("chunk_size", self.chunk_size)
+
+    @property
+    def n_chunks(self) -> int:
+        return math.ceil(self.n / self.chunk_size)
+
+    def bounds(self, index: int) -> tuple[int, int]:
+        lo = index * self.chunk_size
+        return lo, min(self.n, lo + self.chunk_size)
+
+    def __iter__(self):
+        return (self.bounds(i) for i in range(self.n_chunks))
+
+    def to_json(self) -> dict:
+        return {"n": self.n, "chunk_size": self.chunk_size, "n_chunks": self.n_chunks}
+
+    @classmethod
+    def from_json(cls, d: dict) -> ChunkPlan:
+        return cls(int(d["n"]), int(d["chunk_size"]))
 
 
 class Checkpoint:
@@ -182,7 +214,7 @@ class Checkpoint:
         return self.manifest["config_hash"]
 
     def part_path(self, index: int) -> Path:
-        return self.directory / f"part-{index:05d}.parquet"
+        return self.directory / part_name(index)
 
     def write_part(self, index: int, table) -> None:
         """Write chunk ``index`` (a pyarrow Table of its rows) atomically."""
@@ -301,171 +333,3 @@ class CheckpointRequest:
 
     directory: Path
     resume: bool = False
-
-
-class Collect:
-    """The default sink of :func:`run_planned`: keeps every chunk's columns, in sim order."""
-
-    def __init__(self):
-        self.parts: list[dict[str, np.ndarray]] = []
-        self.plan: ChunkPlan | None = None
-
-    def start(self, plan: ChunkPlan) -> None:
-        self.plan = plan
-
-    def add(self, index: int, part: dict[str, np.ndarray]) -> None:
-        self.parts.append(part)
-
-
-class _InOrder:
-    """Hands chunks to a sink in sim order, whatever order they finish in.
-
-    A chunk that arrives before its turn waits here; with a checkpoint it waits on disk
-    only (its part file is re-read when its turn comes), so the parent holds the columns
-    of one chunk at a time, whatever n is. Verified parts of a resumed run are read the
-    same way, one at a time, when their turn comes.
-    """
-
-    def __init__(self, sink, ck: Checkpoint | None):
-        self.sink, self.ck = sink, ck
-        self.next = 0
-        self.waiting: dict[int, dict | None] = {}  # None: read it from its part file
-
-    def add(self, index: int, part: dict | None) -> None:
-        keep = part if self.ck is None or index == self.next else None
-        self.waiting[index] = keep
-        while self.next in self.waiting:
-            part = self.waiting.pop(self.next)
-            if part is None:
-                part = self.ck.read_part(self.next, skip=["sim"])
-            self.sink.add(self.next, part)
-            self.next += 1
-
-
-def _open(spec, expected, checkpoint: CheckpointRequest | None):
-    """(checkpoint or None, the run's plan, the verified chunks a resume keeps)."""
-    if checkpoint is None:
-        return None, spec.plan, []
-    ck = Checkpoint.open(
-        checkpoint.directory,
-        spec.identity(),
-        spec.plan,
-        resume=checkpoint.resume,
-        chunk_size_explicit=spec.chunk_size_explicit,
-    )
-    # Import the writer now: a first part write that stalls on imports would let
-    # finished chunks pile up unwritten, all lost to a Ctrl-C or a kill.
-    import pyarrow.parquet  # noqa: F401
-
-    done, _ = ck.scan(expected, spec.draw_columns)
-    return ck, ck.plan, done  # a resume keeps the interrupted run's chunks
-
-
-def run_planned(
-    fn: Callable,
-    spec,
-    expected: Callable[[int, int], np.ndarray],
-    *,
-    checkpoint: CheckpointRequest | None = None,
-    progress: Callable[[int], None] | None = None,
-    sink=None,
-    piece: int | None = None,
-) -> tuple[list[dict[str, np.ndarray]], ChunkPlan]:
-    """The chunk outputs of ``fn(spec, lo, hi)`` in sim order, and the plan.
-
-    ``fn`` is the module-level chunk function (:func:`linterp.tuning.sampling.run_rows`):
-    it draws its own rows and returns the draw columns first. ``expected(lo, hi)`` gives
-    the draws of sims ``[lo, hi)``, against which a resumed part's roots are verified.
-
-    The plan is the spec's, or on resume the interrupted run's. With a checkpoint every
-    finished chunk is written as a part file the moment it is whole, so an interruption
-    keeps every chunk received; a resume reuses the verified parts, computes the rest.
-
-    ``sink`` (an object with ``start(plan)`` and ``add(index, part)``) receives the
-    chunks instead, in sim order, each once, as soon as its turn comes; nothing is kept
-    and the list returned is empty. The default, :class:`Collect`, keeps them all.
-
-    ``progress(k)`` gets the number of simulations done so far, also while chunks compute
-    (:mod:`linterp.tuning.progress`): with ``piece``, each chunk is dispatched as tasks of
-    ``piece`` sims, each counted when it finishes (a chunk is joined, written as its part
-    and passed on once all of its pieces are in); without, ``fn`` gets ``report=`` the
-    chunk's step reporter (for the numpy engine's ``on_step``). Neither changes a bit of
-    the outputs.
-    """
-    ck, plan, done = _open(spec, expected, checkpoint)
-    out = Collect() if sink is None else sink
-    try:
-        out.start(plan)
-        ordered = _InOrder(out, ck)
-        count = sum(plan.bounds(i)[1] - plan.bounds(i)[0] for i in done)
-        tally = Tally(progress, count) if progress else None
-        for i in done:  # read one at a time, when its turn comes
-            ordered.add(i, None)
-        with step_reports(tally if piece is None else None, spec.backend) as report:
-            chunks = map_chunks(
-                _run_piece,
-                _tasks(fn, spec, plan, set(done), piece, report),
-                backend=spec.backend,
-                jobs=spec.jobs,
-                scheduler=spec.scheduler,
-                timeout=getattr(spec, "connect_timeout", 10.0),
-            )
-            _collect(chunks, plan, ck, ordered, tally)
-    except BaseException:
-        if ck is not None:  # failed before its first part (no cluster, disk full): no trace
-            ck.discard_if_empty()
-        raise
-    if ordered.next != plan.n_chunks:  # pragma: no cover - every chunk is dispatched once
-        raise LinterpError(f"{plan.n_chunks - ordered.next} chunks never arrived")
-    return (out.parts if sink is None else []), plan
-
-
-def _tasks(fn, spec, plan: ChunkPlan, done: set, piece: int | None, report) -> list:
-    """``(chunk index, label, args)`` of every task: the missing chunks, each whole or in
-    pieces of ``piece`` sims, with the chunk's step reporter when there is one."""
-    todo = []
-    for i, (lo, hi) in enumerate(plan):
-        if i in done:
-            continue
-        step = hi - lo if piece is None else piece
-        for a in range(lo, hi, step):
-            b = min(hi, a + step)
-            rep = None if report is None else report(i, hi - lo)
-            todo.append((i, f"sims {a}..{b - 1}", (fn, spec, a, b, rep)))
-    return todo
-
-
-def _run_piece(fn: Callable, spec, lo: int, hi: int, report) -> tuple[int, int, dict]:
-    """One task: ``fn`` on sims ``[lo, hi)`` (a whole chunk or a piece of one)."""
-    out = fn(spec, lo, hi) if report is None else fn(spec, lo, hi, report=report)
-    return lo, hi, out
-
-
-def _collect(chunks, plan, ck, ordered: _InOrder, tally: Tally | None) -> None:
-    """Take each finished task as it arrives: check it, count it, and once its chunk is
-    whole, join its pieces, write the chunk's part and pass the chunk on (in sim order).
-    Only the pieces of chunks not yet whole wait here."""
-    pending: dict[int, dict[int, dict]] = {}
-    for i, (a, b, part) in chunks:
-        lo, hi = plan.bounds(i)
-        if len(part["cost"]) != b - a:  # never let a short chunk through
-            raise LinterpError(f"chunk {i} (sims {a}..{b - 1}) returned {len(part['cost'])} rows")
-        got = pending.setdefault(i, {})
-        got[a] = part
-        whole = sum(len(q["cost"]) for q in got.values()) == hi - lo
-        if whole:
-            del pending[i]
-            part = got[lo] if len(got) == 1 else _joined([got[k] for k in sorted(got)])
-            if ck is not None:
-                ck.write_part(i, _part_table(lo, hi, part))
-            ordered.add(i, part)
-        if tally is not None:
-            tally.count(i, b - a, chunk_done=whole)
-
-
-def _joined(pieces: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    return {k: np.concatenate([q[k] for q in pieces]) for k in pieces[0]}
-
-
-def _part_table(lo, hi, part):
-    return _arrow.table({"sim": np.arange(lo, hi, dtype=np.int64), **part})

@@ -1,7 +1,7 @@
 """Where a tuning run's files live: its results table and, while it runs, its checkpoint.
 
 The checkpoint of a run lives in ``OUT/<stem of the results file>/`` (``results/tune_li_lsq_p2/``
-for the default li/lsq run), is removed once the single-file table has been written, and
+for the default li/lsq run, :func:`~linterp.io.names.checkpoint_dir`), is removed once the single-file table has been written, and
 is kept when the run is interrupted or fails. :func:`plan_run_files` checks all of it up
 front, before any work: a fresh run over an unfinished one, or a resume of a different
 run, is refused at once; so is a run whose results table already exists, unless
@@ -16,12 +16,13 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..errors import LinterpError
-from ..tuning.checkpoints import Checkpoint, CheckpointRequest, config_hash
-from ..tuning.sampling import draw_rows
-from ..tuning.spec import RunSpec
-from .results import read_tune_meta, tune_columns_of, tune_filename
+from ..io.checkpoints import Checkpoint, CheckpointRequest
+from ..io.names import checkpoint_dir, tune_filename
+from ..io.results import completed_table_matches, describe_table
+from .sampling import draw_rows
+from .spec import RunSpec
 
-__all__ = ["RunFiles", "check_new_files", "completed_table_matches", "plan_run_files"]
+__all__ = ["RunFiles", "plan_run_files"]
 
 
 @dataclass
@@ -52,33 +53,6 @@ class RunFiles:
         shutil.rmtree(self.directory, ignore_errors=True)
 
 
-def completed_table_matches(path: str | Path, identity: dict) -> bool:
-    """True if ``path`` is a finished results file of exactly this run (for resume)."""
-    path = Path(path)
-    if not path.exists():
-        return False
-    try:  # the footer only: no column is read, no pandas imported
-        meta, rows, names = read_tune_meta(path)
-    except LinterpError:
-        return False
-    same = all(meta.get(k) == identity[k] for k in ("seed", "p", "n", "v_law", "controller"))
-    return (
-        same
-        and config_hash(meta.get("config", {})) == config_hash(identity["config"])
-        and rows == identity["n"]
-        and set(tune_columns_of(meta)) <= set(names)
-    )
-
-
-def _existing(path: Path) -> str:
-    """What an existing results file holds, for the refusal message."""
-    try:
-        meta, _, _ = read_tune_meta(path)
-    except LinterpError:
-        return "not a readable results file"
-    return f"n = {meta.get('n')}, seed = {meta.get('seed')}, v_law = {meta.get('v_law')}"
-
-
 def plan_run_files(
     spec: RunSpec, out_dir: str | Path, *, resume: bool, overwrite: bool = False
 ) -> RunFiles:
@@ -88,7 +62,7 @@ def plan_run_files(
     unless a resume finds it to be this very run, finished) the run is refused.
     """
     table_path = Path(out_dir) / tune_filename(spec.p, spec.v_law, spec.controller)
-    request = CheckpointRequest(table_path.with_suffix(""), resume)
+    request = CheckpointRequest(checkpoint_dir(table_path), resume)
     ck = Checkpoint.open(
         request.directory,
         spec.identity(),
@@ -104,18 +78,8 @@ def plan_run_files(
     complete = resume and completed_table_matches(table_path, spec.identity())
     if table_path.exists() and not complete and not overwrite:
         raise LinterpError(
-            f"results file '{table_path}' exists ({_existing(table_path)}); pass `overwrite` "
+            f"results file '{table_path}' exists ({describe_table(table_path)}); pass `overwrite` "
             "to replace it",
             param="overwrite",
         )
     return RunFiles(spec, table_path, request, complete=complete)
-
-
-def check_new_files(paths, *, overwrite: bool) -> None:
-    """Refuse to replace any of ``paths`` without ``overwrite`` (checked before any work)."""
-    for path in map(Path, paths):
-        if path.exists() and not overwrite:
-            raise LinterpError(
-                f"results file '{path}' exists; pass `overwrite` to replace it",
-                param="overwrite",
-            )

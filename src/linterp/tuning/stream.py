@@ -1,8 +1,8 @@
 """``linterp tune``'s results table, written while the run goes: memory flat in n.
 
-:func:`stream_tune` runs a resolved spec with :func:`~linterp.tuning.sampling.
-run_tune_chunks` and hands each finished chunk, in sim order, to a
-``pyarrow.parquet.ParquetWriter``. The rows are written in row groups of
+:func:`stream_tune` runs a resolved spec with :func:`~linterp.tuning.montecarlo.
+run_tune_chunks` and hands each finished chunk, in sim order, to an
+:class:`~linterp.io.tables.RowGroupWriter`. The rows are written in row groups of
 :data:`ROW_GROUP` rows, so the parent holds at most one row group and one chunk, whatever
 n is; the columns, their order, types and metadata are those of
 :func:`~linterp.io.results.write_tune` (the same conversion,
@@ -17,7 +17,7 @@ summary (:class:`~linterp.tuning.summary.TuneSummary`) is kept as the chunks go 
 the median is taken exactly from the written file's cost column, one row group at a
 time (:func:`~linterp.tuning.summary.median`).
 
-With a checkpoint the resume guarantees of :mod:`linterp.tuning.checkpoints` hold
+With a checkpoint the resume guarantees of :mod:`linterp.io.checkpoints` hold
 unchanged: every chunk is also a part file, and a resumed run streams its verified parts,
 one at a time, then the new chunks.
 """
@@ -25,26 +25,24 @@ one at a time, then the new chunks.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import shutil
 from pathlib import Path
 
 import numpy as np
 
-from .. import _arrow
-from .._files import atomic_path
 from ..errors import LinterpError
-from ..tuning.checkpoints import CheckpointRequest
-from ..tuning.sampling import run_tune_chunks, table_columns
-from ..tuning.summary import RunningSummary, TuneSummary, median
-from .results import run_metadata, tune_columns_table, tune_filename
+from ..io.checkpoints import CheckpointRequest
+from ..io.names import tune_filename
+from ..io.results import run_metadata
+from ..io.tables import RowGroupWriter, column_batches
+from .montecarlo import run_tune_chunks, table_columns
+from .summary import RunningSummary, TuneSummary, median
 
 __all__ = [
     "ROW_GROUP",
     "TuneTableWriter",
     "check_table_disk",
-    "stream_history",
     "stream_tune",
     "table_bytes",
 ]
@@ -58,28 +56,24 @@ ROW_GROUP = 1 << 14
 
 
 class TuneTableWriter:
-    """A :func:`~linterp.tuning.sampling.run_tune_chunks` sink that writes the results
-    table to ``target`` (atomically) in row groups of ``row_group`` rows, and keeps the
-    running summary. Entered on ``stack``: leaving it without :meth:`close` (an error, a
-    Ctrl-C) removes the temporary file and leaves ``target`` as it was."""
+    """A :class:`~linterp.tuning.sinks.Sink` that writes the results table to ``target``
+    (atomically, :class:`~linterp.io.tables.RowGroupWriter`) in row groups of
+    ``row_group`` rows, and keeps the running summary. Entered on ``stack``: leaving it
+    without :meth:`close` (an error, a Ctrl-C) removes the temporary file and leaves
+    ``target`` as it was."""
 
     def __init__(self, target: Path, stack: contextlib.ExitStack, tmp_dir=None, row_group=None):
         self.target, self.stack, self.tmp_dir = Path(target), stack, tmp_dir
         self.row_group = int(ROW_GROUP if row_group is None else row_group)
         self.pending: list[dict[str, np.ndarray]] = []
         self.rows = 0
-        self.writer = None
+        self.out = None
         self.row_groups = 0
 
     def start(self, spec, extra: dict) -> None:
         self.spec, self.meta = spec, run_metadata(spec, extra)
         self.stats = RunningSummary(spec.draw_columns)
-        if self.tmp_dir is not None:  # the remains of a killed run of this table
-            for stale in Path(self.tmp_dir).glob(f".{self.target.name[:80]}.*.tmp"):
-                with contextlib.suppress(FileNotFoundError):
-                    stale.unlink()
-        self.tmp = self.stack.enter_context(atomic_path(self.target, tmp_dir=self.tmp_dir))
-        self.stack.callback(self._abandon)
+        self.out = RowGroupWriter(self.target, self.stack, self.tmp_dir)
 
     def add(self, index: int, part: dict[str, np.ndarray]) -> None:
         lo, _ = self.spec.plan.bounds(index)
@@ -90,8 +84,6 @@ class TuneTableWriter:
             self._write(self.row_group)
 
     def _write(self, rows: int) -> None:
-        import pyarrow.parquet as pq
-
         names = list(self.pending[0])
         cols = {k: np.concatenate([c.pop(k) for c in self.pending]) for k in names}
         self.pending = []
@@ -99,11 +91,8 @@ class TuneTableWriter:
         if self.rows > rows:  # copies: the rest must not pin the concatenated arrays
             self.pending = [{k: v[rows:].copy() for k, v in cols.items()}]
         self.rows -= rows
-        table = tune_columns_table(head, self.meta)
-        del cols, head
-        if self.writer is None:
-            self.writer = pq.ParquetWriter(self.tmp, table.schema)
-        self.writer.write_table(table, row_group_size=rows)
+        del cols
+        self.out.write(head, self.meta)
         self.row_groups += 1
 
     def close(self) -> None:
@@ -111,23 +100,7 @@ class TuneTableWriter:
         there is reported as the write's)."""
         if self.rows:
             self._write(self.rows)
-        self.writer.close()
-
-    def _abandon(self) -> None:
-        if self.writer is not None and self.writer.is_open:  # an error or Ctrl-C: drop it
-            with contextlib.suppress(Exception):
-                self.writer.close()
-
-
-def _cost_batches(path: Path):
-    import pyarrow.parquet as pq
-
-    def batches():
-        with pq.ParquetFile(path) as f:
-            for i in range(f.num_row_groups):
-                yield _arrow.to_numpy(f.read_row_group(i, columns=["cost"]).column(0))
-
-    return batches
+        self.out.close()
 
 
 def stream_tune(
@@ -152,36 +125,8 @@ def stream_tune(
         sink = TuneTableWriter(target, stack, tmp_dir)
         spec, extra, wall = run_tune_chunks(spec, sink, progress=progress, checkpoint=checkpoint)
         sink.close()
-    med = median(_cost_batches(target), spec.n)
+    med = median(column_batches(target, "cost"), spec.n)
     return target, sink.stats.finish(spec, extra, wall, med)
-
-
-def stream_history(table_path: Path, draw_columns, gain_columns, meta: dict, target) -> Path:
-    """The random search's history table (:func:`~linterp.io.results.history_of_table`
-    written by :func:`~linterp.io.results.write_history`), made from the results table
-    one row group at a time: the same file, in memory that does not grow with n."""
-    import pyarrow.parquet as pq
-
-    from .results import META_KEY, columns_table, history_columns_of
-
-    meta = {**meta, "table": "history"}
-    names = ["sim", *draw_columns, *gain_columns, "cost"]
-    with atomic_path(target) as tmp, pq.ParquetFile(table_path) as src:
-        seed = json.loads(src.schema_arrow.metadata[META_KEY])["seed"]
-        writer, best = None, None
-        try:
-            for i in range(src.num_row_groups):
-                group = src.read_row_group(i, columns=names)
-                cols = history_columns_of(group, seed, draw_columns, gain_columns, best)
-                best = cols["best_so_far"][-1]
-                table = columns_table(cols, meta)
-                if writer is None:
-                    writer = pq.ParquetWriter(tmp, table.schema)
-                writer.write_table(table, row_group_size=table.num_rows)
-        finally:
-            if writer is not None:
-                writer.close()
-    return Path(target)
 
 
 def table_bytes(spec) -> int:
