@@ -3,7 +3,7 @@
 cd "$(dirname "$0")/.."
 export PYTHONPATH=$PWD/src
 PY=${PYTHON:-python}  # the interpreter of the venv in the README
-run() { /usr/bin/time -f "TIME $* :: wall %e s, peak RSS %M KB" $PY -m linterp tune --scenario-set robust --n 1000 --n-scenarios 32 --objective cvar:0.9 --out results/robust --jobs 2 --overwrite "$@"; }
+run() { /usr/bin/time -f "TIME $* :: wall %e s, peak RSS %M KB" $PY -m linterp robust --scenario-set robust --n 1000 --n-scenarios 32 --objective cvar:0.9 --out results/robust --jobs 2 --overwrite "$@"; }
 for p in 0 1 2; do run --p $p; done
 run --p 0 --controller vfo
 run --p 0 --controller kanayama

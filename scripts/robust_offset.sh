@@ -5,7 +5,7 @@ cd "$(dirname "$0")/.."
 export PYTHONPATH=$PWD/src
 PY=${PYTHON:-python}  # the interpreter of the venv in the README
 OUT=results/robust/offset
-t() { $PY -m linterp tune --scenario-set offset --n 1000 --n-scenarios 32 --objective cvar:0.9 --out $OUT --jobs 2 --overwrite "$@"; }
+t() { $PY -m linterp robust --scenario-set offset --n 1000 --n-scenarios 32 --objective cvar:0.9 --out $OUT --jobs 2 --overwrite "$@"; }
 t --p 0,1,2
 t --p 0 --controller vfo
 t --p 0 --controller kanayama

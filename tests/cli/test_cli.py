@@ -323,8 +323,8 @@ def test_configs_lists_the_scenario_sets_and_how_to_use_them():
     for name in names:  # each set on its own line, with its one-line description
         line = f"  {name:<10} {load_scenario_set(name).description}"
         assert line in section.splitlines(), section
-    assert "linterp tune --p 2 --scenario-set NAME" in section
-    assert "--scenario-set" in run("tune", "--help").stdout  # the option it names exists
+    assert "linterp robust --p 2 --scenario-set NAME" in section
+    assert "--scenario-set" in run("robust", "--help").stdout  # the option it names exists
     assert "| `tuning.n` |" not in out  # --no-reference leaves the reference out
 
 

@@ -173,6 +173,7 @@ def world(tmp_path_factory):
 G = ["--config", "{W}/configs/good.toml"]
 T = ["tune", "--p", "1", *G, "--out", "{W}/new"]  # a tune that would otherwise run
 S = ["simulate", "--p", "1", "--roots", "0.9,0.9", *G]
+R = ["robust", "--p", "1", *G, "--out", "{W}/new", "--scenario-set", "nominal"]  # would run
 RP = ["report", "--out", "{W}/rep", "--no-paper-law", "--results"]
 E = ["experiment", "square", "--out", "{W}/exp"]
 CAL = ["calibrate", "--out", "{W}/cal.json"]
@@ -506,10 +507,35 @@ CASES = {
     "validate-confidence-1": ([*V, "--confidence", "1"], "--confidence"),
     "validate-confidence-word": ([*V, "--confidence", "sure"], "--confidence"),
     "validate-label-long": ([*V, "--label", LONG], "--label"),
-    "tune-set-n-scenarios-huge": (
-        [*T, *FAST, "--scenario-set", "nominal", "--n-scenarios", "1000000000000"],
+    "robust-n-scenarios-huge": (
+        [*R, *FAST, "--n-scenarios", "1000000000000"],
         "--n-scenarios",
     ),
+    # ---- one command per workflow: an option of another workflow cannot be given -------
+    "tune-antiwindup": (
+        [*T, *FAST, "--antiwindup", "conditional", "--objective", "cvar:1.5"],
+        "--antiwindup",
+    ),
+    "tune-objective": ([*T, *FAST, "--objective", "cvar:1.5"], "--objective"),
+    "tune-reach-distance": ([*T, *FAST, "--reach-distance", "-3"], "--reach-distance"),
+    "tune-scenario-set": ([*T, *FAST, "--scenario-set", "nominal"], "--scenario-set"),
+    "tune-method": ([*T, *FAST, "--method", "cmaes"], "--method"),
+    "tune-budget": ([*T, *FAST, "--budget", "4"], "--budget"),
+    "tune-complex-pair": ([*T, *FAST, "--complex-pair"], "--complex-pair"),
+    "search-resume": (["search", "--p", "1", *G, "--out", "{W}/new", "--resume"], "--resume"),
+    "search-scenario-set": (
+        ["search", "--p", "1", *G, "--out", "{W}/new", "--scenario-set", "nominal"],
+        "--scenario-set",
+    ),
+    "search-dask": (
+        ["search", "--p", "1", *G, "--out", "{W}/new", "--backend", "dask"],
+        "--backend",
+    ),
+    "robust-set-missing": (["robust", "--p", "1", *G, "--out", "{W}/new"], "--scenario-set"),
+    "robust-resume": ([*R, "--resume"], "--resume"),
+    "robust-scheduler": ([*R, "--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+    "robust-reach-negative": ([*R, "--reach-distance", "-3"], "--reach-distance"),
+    "robust-objective-bad": ([*R, "--objective", "cvar:1.5"], "--objective"),
     "validate-out-file": ([*VG0, "--scenario-set", "nominal", "--out", "{W}/afile"], "--out"),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),

@@ -24,9 +24,9 @@ def _tiny_set(tmp_path):
     return f
 
 
-def test_cli_tune_and_validate(tmp_path):
+def test_cli_robust_and_validate(tmp_path):
     sset = _tiny_set(tmp_path)
-    args = ["tune", "--p", "1", "--n", "6", "--n-scenarios", "3", "--scenario-set", str(sset),
+    args = ["robust", "--p", "1", "--n", "6", "--n-scenarios", "3", "--scenario-set", str(sset),
             "--cost", "whole", "--objective", "mean", "--out", str(tmp_path), "--jobs", "1"]  # fmt: skip
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
@@ -53,7 +53,7 @@ def test_cli_tune_and_validate(tmp_path):
     ],
 )
 def test_cli_bad_robust_options(tmp_path, extra, fragment):
-    res = runner.invoke(app, ["tune", "--p", "0", "--n", "2", "--scenario-set", "offset",
+    res = runner.invoke(app, ["robust", "--p", "0", "--n", "2", "--scenario-set", "offset",
                               "--out", str(tmp_path), *extra])  # fmt: skip
     assert res.exit_code == 2 and fragment in res.stderr, res.output
 
@@ -63,7 +63,7 @@ def test_cli_refuses_a_set_naming_an_experiment(tmp_path):
     f.write_text(
         (SETS_DIR / "offset.toml").read_text().replace('name = "offset"', 'name = "circles"')
     )
-    res = runner.invoke(app, ["tune", "--p", "0", "--n", "2", "--scenario-set", str(f),
+    res = runner.invoke(app, ["robust", "--p", "0", "--n", "2", "--scenario-set", str(f),
                               "--out", str(tmp_path)])  # fmt: skip
     assert res.exit_code == 2 and "held out" in res.stderr, res.output
 
@@ -74,7 +74,7 @@ def test_report_section_reads_the_numbers_from_the_files(tmp_path):
     sset = _tiny_set(tmp_path)
     out = tmp_path / "robust"
     for extra in ([], ["--controller", "vfo"]):
-        res = runner.invoke(app, ["tune", "--p", "0", "--n", "4", "--n-scenarios", "2", "--scenario-set",
+        res = runner.invoke(app, ["robust", "--p", "0", "--n", "4", "--n-scenarios", "2", "--scenario-set",
                                   str(sset), "--cost", "whole", "--out", str(out), *extra])  # fmt: skip
         assert res.exit_code == 0, res.output
     for name, f in (("table1_vfo", "tune_tiny_vfo_p0"), ("robust_vfo", "tune_tiny_vfo_p0")):
@@ -104,7 +104,7 @@ def test_experiment_gains_option(tmp_path):
     with pytest.raises(LinterpError, match="^gains robust: no "):
         gains_directory("robust", res)
     sset = _tiny_set(tmp_path)
-    r = runner.invoke(app, ["tune", "--p", "1", "--n", "4", "--n-scenarios", "2", "--scenario-set",
+    r = runner.invoke(app, ["robust", "--p", "1", "--n", "4", "--n-scenarios", "2", "--scenario-set",
                             str(sset), "--cost", "whole", "--out", str(res / "robust")])  # fmt: skip
     assert r.exit_code == 0, r.output
     shutil.move(res / "robust" / "tune_tiny_li_p1_candidates.parquet",
@@ -121,22 +121,22 @@ def test_experiment_gains_option(tmp_path):
                             "--out", str(tmp_path / "exp")])  # fmt: skip
     assert r.exit_code == 2 and "--gains must be table1, robust or" in r.stderr, r.output
     assert not (tmp_path / "exp").exists()
-    r = runner.invoke(app, ["tune", "--p", "1", "--n", "2", "--scenario-set", "offset", "--resume",
+    r = runner.invoke(app, ["robust", "--p", "1", "--n", "2", "--scenario-set", "offset", "--resume",
                             "--out", str(tmp_path)])  # fmt: skip
-    assert r.exit_code == 2 and "without --resume" in r.stderr
+    assert r.exit_code == 2 and "No such option: --resume" in r.stderr  # robust has no resume
 
 
 @pytest.mark.parametrize(
     ("command", "extra", "fragment"),
     [
         (
-            "tune",
+            "robust",
             ["--antiwindup", "backcalc:2"],
             "--antiwindup 'backcalc:2': k_aw must be in (0, 1]",
         ),
-        ("tune", ["--antiwindup", "clamp:-1"], "--antiwindup 'clamp:-1': clamp must be"),
-        ("tune", ["--reach-distance", "-1"], "--reach-distance must be > 0 m"),
-        ("tune", ["--scenario-set", "nope"], "--scenario-set must be one of nominal, offset"),
+        ("robust", ["--antiwindup", "clamp:-1"], "--antiwindup 'clamp:-1': clamp must be"),
+        ("robust", ["--reach-distance", "-1"], "--reach-distance must be > 0 m"),
+        ("robust", ["--scenario-set", "nope"], "--scenario-set must be one of nominal, offset"),
         ("validate", ["--gains", "missing.parquet"], "does not exist"),
         ("validate", ["--scenario-set", "nope"], "--scenario-set must be one of nominal, offset"),
         ("validate", ["--sim", "5000"], "--sim 5000 is not a row of"),
@@ -146,8 +146,8 @@ def test_experiment_gains_option(tmp_path):
 )
 def test_cli_bad_input_is_one_line_and_creates_nothing(tmp_path, command, extra, fragment):
     out = tmp_path / "out"
-    if command == "tune":
-        args = ["tune", "--p", "1", "--n", "2", "--scenario-set", "offset"]
+    if command == "robust":
+        args = ["robust", "--p", "1", "--n", "2", "--scenario-set", "offset"]
     else:
         args = [
             "validate",
@@ -171,7 +171,7 @@ def test_the_summary_counts_the_memory_of_running_loky_workers(tmp_path):
     import sys
 
     sset = _tiny_set(tmp_path)
-    args = ["tune", "--p", "1", "--n", "8", "--chunk-size", "2", "--n-scenarios", "2",
+    args = ["robust", "--p", "1", "--n", "8", "--chunk-size", "2", "--n-scenarios", "2",
             "--scenario-set", str(sset), "--out", str(tmp_path), "--jobs", "2", "--quiet"]  # fmt: skip
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     res = subprocess.run([sys.executable, "-m", "linterp", *args], capture_output=True,

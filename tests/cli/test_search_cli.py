@@ -1,4 +1,4 @@
-"""`linterp tune --method …`, `--budget`, `--roots`, `--complex-pair` on the command line."""
+"""`linterp search --method …`, `--budget`, `--roots`, `--complex-pair` on the command line."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ SMALL = ["--set", "simulation.n_steps=60", "--config", str(TABLE1), "--quiet"]
 
 
 def tune(out, *extra, p="1"):
-    return runner.invoke(app, ["tune", "--p", p, *SMALL, "--out", str(out), *extra])
+    return runner.invoke(app, ["search", "--p", p, *SMALL, "--out", str(out), *extra])
 
 
 def _meta(path):
@@ -68,12 +68,14 @@ def test_a_complex_pair_writes_rho_and_phi(tmp_path):
     "extra,p,flag",
     [
         (["--method", "grid"], "1", "--method"),
-        (["--budget", "20", "--n", "10"], "1", "--budget"),
+        (["--budget", "20", "--n", "10"], "1", "--n"),  # search has --budget only
         (["--budget", "0"], "1", "--budget"),
         (["--complex-pair"], "0", "--p"),
         (["--complex-pair", "--controller", "vfo"], "0", "--complex-pair"),
         (["--roots", "wide"], "1", "--roots"),
-        (["--method", "cmaes", "--resume"], "1", "--method"),
+        (["--method", "cmaes", "--resume"], "1", "--resume"),  # a search does not resume
+        (["--method", "cmaes", "--backend", "dask"], "1", "--backend"),
+        (["--method", "cmaes", "--scenario-set", "nominal"], "1", "--scenario-set"),
     ],
 )
 def test_bad_search_options_are_one_line_exit_2_and_no_file(tmp_path, extra, p, flag):
@@ -99,7 +101,7 @@ def test_a_search_does_not_replace_its_tables_without_overwrite(tmp_path):
 
 
 def test_a_search_on_a_scenario_set_writes_three_tables(tmp_path):
-    res = runner.invoke(app, ["tune", "--p", "1", "--method", "cmaes", "--budget", "8",
+    res = runner.invoke(app, ["robust", "--p", "1", "--method", "cmaes", "--n", "8",
                               "--scenario-set", "nominal", "--n-scenarios", "2",
                               "--objective", "mean", "--out", str(tmp_path)])  # fmt: skip
     assert res.exit_code == 0, res.output
@@ -142,19 +144,18 @@ def test_searches_and_scenario_sets_draw_a_bar_that_counts_candidates(tmp_path, 
         with real(show, description, total, unit) as update:
             yield None if update is None else (lambda k: (seen.append(k), update(k)))
 
-    for module in ("linterp.cli.search", "linterp.cli.robust"):
-        monkeypatch.setattr(importlib.import_module(module), "progress_bar", shown)
     tune_cli = importlib.import_module("linterp.cli.tune")  # the module, not the command
-    monkeypatch.setattr(tune_cli, "_shows", lambda quiet: not quiet)  # as on a terminal
+    monkeypatch.setattr(tune_cli, "progress_bar", shown)  # every command's bars
+    monkeypatch.setattr(tune_cli, "shows", lambda quiet: not quiet)  # as on a terminal
     res = tune(tmp_path / "a", "--method", "cmaes", "--budget", "24")  # SMALL has --quiet
     assert res.exit_code == 0 and counts == {("p=1 cmaes", 24, "sims", False): []}
-    args = ["tune", "--p", "1", "--set", "simulation.n_steps=60", "--config", str(TABLE1)]
+    args = ["search", "--p", "1", "--set", "simulation.n_steps=60", "--config", str(TABLE1)]
     res = runner.invoke(app, [*args, "--method", "cmaes", "--budget", "24", "--out",
                               str(tmp_path / "b")])  # fmt: skip
     assert res.exit_code == 0, res.output
     single = counts[("p=1 cmaes", 24, "sims", True)]
     assert single[-1] == 24 and single == sorted(set(single)) and len(single) > 1, single
-    res = runner.invoke(app, ["tune", "--p", "1", "--n", "7", "--chunk-size", "2",
+    res = runner.invoke(app, ["robust", "--p", "1", "--n", "7", "--chunk-size", "2",
                               "--scenario-set", "nominal", "--n-scenarios", "2",
                               "--out", str(tmp_path / "c")])  # fmt: skip
     assert res.exit_code == 0, res.output

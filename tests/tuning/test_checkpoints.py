@@ -312,7 +312,8 @@ def test_a_failing_chunk_fails_the_run_and_writes_no_table(tmp_path, capsys):
     import typer
     from custom_family import FAILS_LATE
 
-    from linterp.cli.tune import _run_one
+    from linterp.api.tuning import _run_one
+    from linterp.cli.tune import run_guard
     from linterp.tuning.runs import plan_run_files
     from linterp.tuning.spec import resolve_run
 
@@ -320,7 +321,8 @@ def test_a_failing_chunk_fails_the_run_and_writes_no_table(tmp_path, capsys):
     spec = resolve_run(cfg, 0, n=16, jobs=1, chunk_size=4, controller=FAILS_LATE)
     files = plan_run_files(spec, tmp_path, resume=False)
     with pytest.raises(typer.Exit) as exit_:
-        _run_one(files, tmp_path, show=False)
+        with run_guard():  # what `linterp tune` does around each p's run
+            _run_one(files, tmp_path, None, None)
     err = capsys.readouterr().err
     assert exit_.value.exit_code == 1
     assert "Traceback" not in err and err.count("\n") == 1, err

@@ -12,7 +12,8 @@ from .experiment import experiment
 from .export import export
 from .inspect import compare, configs, plot
 from .report import report
-from .robust import validate
+from .robust import robust, validate
+from .search import search
 from .simulate import simulate
 from .tune import tune
 
@@ -20,6 +21,8 @@ __all__ = ["app"]
 
 COMMANDS = {
     "tune": tune,
+    "search": search,
+    "robust": robust,
     "report": report,
     "simulate": simulate,
     "calibrate": calibrate,

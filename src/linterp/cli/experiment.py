@@ -1,9 +1,8 @@
 """``linterp experiment``: the paper's Section 5 experiments (square, disturbance, circles).
 
-A thin wrapper over :mod:`linterp.experiments`: it validates everything (experiment
-name, controller labels, config, plant, output directory, gains) before any simulation,
-then runs, writes the Parquet files and the figure, and rewrites ``summary.md`` from
-every experiment file present in ``--out``.
+A thin wrapper over :func:`linterp.experiments.api.run_experiments`, which validates
+everything before any simulation, then runs, writes the Parquet files and the figure,
+and rewrites ``summary.md`` from every experiment file present in ``--out``.
 """
 
 from __future__ import annotations
@@ -14,16 +13,14 @@ from typing import Annotated
 
 import typer
 
-from ..errors import LinterpError
+from ..experiments.api import DEFAULT_EXPERIMENT_CONFIG
 from ..plants import PLANTS
-from ._app import SetOpt, load_cli_config
+from ._app import SetOpt
 
 __all__ = ["experiment", "DEFAULT_EXPERIMENT_CONFIG", "Plant"]
 
 # the choices come from the library's table of plants, so the help lists all of them
 Plant = Enum("Plant", {k: k for k in PLANTS}, type=str)
-
-DEFAULT_EXPERIMENT_CONFIG = Path("configs/experiments.toml")
 
 _Separate = Annotated[
     bool,
@@ -59,29 +56,6 @@ _Runs = Annotated[
 ]
 
 
-def _experiment_names(name: str) -> list[str]:
-    from ..scenario.sec5 import EXPERIMENTS
-
-    names = list(EXPERIMENTS) if name == "all" else [name]
-    if names[0] not in EXPERIMENTS:
-        raise LinterpError(
-            f"experiment NAME must be one of {', '.join(EXPERIMENTS)} or all; got {name!r}"
-        )
-    return names
-
-
-def _config_sets(sets: list[str], gains: str | None, runs: int | None) -> list[str]:
-    """The user's --set overrides plus those of --runs and of a gains file."""
-    sets = list(sets)
-    if gains is not None and Path(gains).suffix == ".toml":  # a file of [gains.C*] tables
-        from ..experiments.gains import gains_file_overrides
-
-        sets += gains_file_overrides(gains)
-    if runs is not None:
-        sets.append(f"experiments.disturbance.runs={runs}")
-    return sets
-
-
 def experiment(
     name: _Name,
     controllers: _Labels = "C1,C2,C3,C4,C5",
@@ -95,69 +69,9 @@ def experiment(
     separate_circles: _Separate = False,
 ):
     """Sec. 5 experiments: one run per controller, Figs. 4–6 layout, summary table."""
-    from .._files import ensure_writable_dir
-    from ..experiments import parse_controllers, resolve_specs
-    from ..report.experiments import write_summary
-    from ..scenario.sec5 import experiment_scenario
+    from ..experiments.api import run_experiments
 
-    names = _experiment_names(name)
-    labels = parse_controllers(controllers)
-    cfg = load_cli_config(config, _config_sets(sets or [], gains, runs))
-    plant = plant.value if plant is not None else None
-    scenarios = {n: experiment_scenario(n, cfg, plant) for n in names}
-    _check_results(results)
-    if gains is not None and Path(gains).suffix != ".toml":  # which tuning (docs/robust-tuning.md)
-        from ..experiments.gains import gains_directory
-
-        results = gains_directory(gains, results)
-    specs = resolve_specs(cfg, labels, results)
-    out_dir = ensure_writable_dir(out)
-    for spec in specs:
-        typer.echo(f"{spec.describe()}  [gains: {spec.source}]")
-    # what differs from the configured run, named in the figures' titles
-    variant = ", ".join(([f"plant {plant}"] if plant else []) + list(sets or []))
-    for n in names:
-        if n == "circles" and separate_circles:
-            _run_separate_circles(scenarios[n], cfg, specs, out_dir, variant)
-        else:
-            _run_and_print(scenarios[n], specs, out_dir, variant)
-    if any(n != "circles" or not separate_circles for n in names):
-        typer.echo(f"wrote {write_summary(out_dir)}")
-
-
-def _run_separate_circles(base, cfg, specs, out_dir: Path, variant: str = "") -> None:
-    from ..experiments.windows import single_circle_scenarios
-    from ..report.experiments import write_summary
-
-    for r, scen in single_circle_scenarios(base, cfg):
-        d = out_dir / f"circle-r{r:g}"
-        d.mkdir(parents=True, exist_ok=True)
-        _run_and_print(scen, specs, d, variant)
-        typer.echo(f"wrote {write_summary(d, experiments=('circles',))}")
-
-
-def _check_results(results: Path | None) -> None:
-    if results is not None and not results.exists():  # asked for, so it must be there
-        raise LinterpError(
-            f"--results '{results}' does not exist; leave --results out to use the "
-            "config's gains where no tuning file is found"
-        )
-
-
-def _run_and_print(scen, specs, out_dir, variant: str = "") -> None:
-    from ..experiments import run_experiment
-
-    res = run_experiment(scen, specs, out_dir, variant)
-    rep = res["representative"]
-    head = f"experiment {scen.name}: {scen.reference.name}, plant {scen.plant.name}"
-    if rep is not None:
-        head += f", {scen.disturbance.runs} seeds (files: seed {rep}; figure: all seeds)"
-    typer.echo(head)
-    for lab, r in res["results"].items():
-        div = int(r.diverged.sum())
-        m = r.metrics()
-        typer.echo(
-            f"  {lab}: mean C^Φ = {m['cost'].mean():.6g}  IAE = {m['iae'].mean():.6g} m·s"
-            + (f"  diverged {div}/{r.batch}" if div else "")
-        )
-    typer.echo(f"  wrote {len(res['files'])} Parquet files and {res['figure']}")
+    run_experiments(name=name, controllers=controllers, config=config, out=out,
+                    plant=None if plant is None else plant.value, results=results, runs=runs,
+                    sets=sets or (), gains=gains, separate_circles=separate_circles,
+                    log=typer.echo)  # fmt: skip

@@ -1,7 +1,7 @@
 """``linterp export``: a tuned controller as embedded C with golden vectors, or its
 parameters as JSON, TOML or ROS 2 YAML.
 
-A thin command over :func:`linterp.export.export_controller`; :mod:`linterp.cli`
+A thin command over :func:`linterp.export.api.export`; :mod:`linterp.cli`
 registers it (wrapped by its ``cli_errors``). Heavy imports happen inside the command.
 """
 
@@ -81,34 +81,15 @@ def export(
     check: CheckOpt = False,
 ):
     """Export a tuned controller: C99 code with golden vectors, or its gains alone."""
-    from linterp.export import export_controller
+    from linterp.export.api import export as run
 
-    options = {
-        "antiwindup": antiwindup,
-        "limits": _limits(limits),
-        "clamp": clamp,
-        "gate": gate,
-        "saturate_output": saturate_output,
-    }
-    if check and lang != "c":
-        raise LinterpError("--check needs --lang c")
-    res = export_controller(
-        from_,
-        out_dir=out,
-        sim=sim,
-        best=True if best else None,
-        lang=lang,
-        precision=precision,
-        options=options,
-        node_name=node_name,
-    )
+    res, proc = run(table=from_, out=out, sim=sim, best=best, lang=lang, precision=precision,
+                    antiwindup=antiwindup, limits=_limits(limits), clamp=clamp, gate=gate,
+                    saturate_output=saturate_output, node_name=node_name, check=check)  # fmt: skip
     typer.echo(_summary(res))
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)
-    if check:
-        from linterp.export.native import run_golden_test
-
-        proc = run_golden_test(out, res.spec.stem)
+    if proc is not None:
         typer.echo(proc.stdout.rstrip())
         if proc.returncode != 0:
             raise typer.Exit(code=1)

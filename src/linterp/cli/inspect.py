@@ -53,7 +53,7 @@ def _list_scenario_sets() -> None:
     for name in packaged_sets():
         typer.echo(f"  {name:<10} {load_scenario_set(name).description}")
     typer.echo(
-        "  robust tuning:   linterp tune --p 2 --scenario-set NAME\n"
+        "  robust tuning:   linterp robust --p 2 --scenario-set NAME\n"
         "  held-out check:  linterp validate --gains FILE --scenario-set NAME\n"
         "  (or a TOML file of your own in place of NAME; see docs/scenario-sets.md)"
     )

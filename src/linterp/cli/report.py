@@ -26,7 +26,7 @@ def report(
     ] = True,
 ):
     """Table 1 and Fig. 2 of the paper from the tuning results: report.md, report.html, PNGs."""
-    from ..report.table1 import make_report
+    from ..report.api import report as run
 
-    rep = make_report(results, out, paper_law=paper_law, log=typer.echo)
+    rep = run(results=results, out=out, paper_law=paper_law, log=typer.echo)
     typer.echo(f"wrote {rep}")

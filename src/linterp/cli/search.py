@@ -1,78 +1,52 @@
-"""``linterp tune --method sobol|cmaes|tpe`` (and ``--complex-pair``): a search on the
-run's scenario, two tables per p — the candidates, as ``linterp tune`` writes them, and
-the history every method writes (docs/optimisers.md). The random search's history is
-written beside its usual table by ``tune``; the search itself is
-:mod:`linterp.tuning.search`."""
+"""``linterp search``: a search method on the run's scenario (docs/optimisers.md).
+
+Two tables per p: the candidates, as ``linterp tune`` writes them, and the history every
+method writes. A thin command over :func:`linterp.api.search`; ``--method random`` is the
+paper's random search, which is ``linterp tune`` itself.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
-from ._progress import progress_bar
+from ._app import DEFAULT_CONFIG, ConfigOpt, SetOpt
+from ._options import (
+    ChunkOpt,
+    ControllerOpt,
+    JobsOpt,
+    LocalBackend,
+    LocalBackendOpt,
+    Method,
+    OverwriteOpt,
+    PairOpt,
+    POpt,
+    QuietOpt,
+    RootsOpt,
+    SeedOpt,
+    VLawOpt,
+    value,
+)
+from .tune import bars, run_guard, tune_summary
 
-__all__ = ["search_locked", "write_random_history", "history_meta"]
-
-
-def history_meta(spec, method: str, budget: int, **more) -> dict:
-    """What a history's metadata records: the run, the method, the box and the budget."""
-    return {
-        "controller": spec.controller, "p": spec.p, "v_law": spec.v_law, "seed": spec.seed,
-        "method": method, "budget": budget, "draw_columns": spec.draw_columns,
-        "ranges": {k: list(v) for k, v in spec.ranges.items()}, "config": spec.config.data,
-        "scenario": spec.scenario.name, **more,
-    }  # fmt: skip
-
-
-def write_random_history(spec, table_path: Path) -> Path:
-    """The random search's history, from its finished results table (row group by row
-    group: memory does not grow with n)."""
-    from ..io.tables import stream_history
-
-    gains = ["k", *(f"K{j + 1}" for j in range(spec.p))] if spec.controller == "li" else []
-    target = table_path.with_name(table_path.stem + "_history.parquet")
-    return stream_history(
-        table_path, spec.draw_columns, gains, history_meta(spec, "random", spec.n), target
-    )
+__all__ = ["search"]
 
 
-def _stem(spec, method: str, pair: bool) -> str:
-    from ..io.names import search_stem
-
-    return search_stem(spec.p, spec.v_law, spec.controller, method, pair)
-
-
-def search_locked(specs, out_dir: Path, method: str, *, pair: bool, overwrite: bool,
-                  population: int | None = None, show: bool = False) -> None:  # fmt: skip
-    """Run ``method`` for every spec (its n is the budget); write both tables per p.
-    ``show``: a progress bar of the candidates evaluated, batch by batch."""
-    from ..io.results import check_new_files, write_history, write_tune
-    from ..tuning.search import history_columns, search_single
-
-    stems = [out_dir / _stem(spec, method, pair) for spec in specs]
-    check_new_files([f"{s}{x}.parquet" for s in stems for x in ("", "_history")],
-                    overwrite=overwrite)  # fmt: skip
-    for spec, stem in zip(specs, stems, strict=True):
-        with progress_bar(show, f"p={spec.p} {method}", spec.n) as bar:
-            res, trace = search_single(spec, method, spec.n, population, progress=bar)
-        res.extra.update(draw_columns=spec.draw_columns, draws=f"method {method}")
-        path = write_tune(res, out_dir, stem.name + ".parquet")
-        hist = history_columns(trace, spec.draw_columns, seed=spec.seed,
-                               gain_columns=res.param_columns)  # fmt: skip
-        write_history(hist, history_meta(spec, method, spec.n), f"{stem}_history.parquet")
-        typer.echo(_search_summary(res, trace, path))
-
-
-def _search_summary(res, trace, path: Path) -> str:
+def search_summary(run) -> str:
+    """The lines printed for a finished p of a search."""
     import numpy as np
 
+    if not hasattr(run, "trace"):  # --method random: tune's run
+        return tune_summary(run)
+    res, trace, path = run.result, run.trace, run.path
     b = int(np.argmin(trace.cost))
     params = ", ".join(f"{c}={res.columns[c][b]:.6g}" for c in res.param_columns)
     draws = ",".join(f"{v:.6g}" for v in res.draws[b])
     n_div = int(res.diverged.sum())
     return "\n".join([
-        f"tune {res.controller} p={res.p}  method={trace.method}  budget={res.n}  "
+        f"search {res.controller} p={res.p}  method={trace.method}  budget={res.n}  "
         f"seed={res.seed}  v_law={res.v_law}  scenario={res.scenario}",
         f"  best    C^Φ = {trace.cost[b]:.6g}  (candidate {b}, batch {trace.batch[b]}; {params}; "
         f"{'/'.join(res.draw_columns)} = {draws})",
@@ -80,3 +54,45 @@ def _search_summary(res, trace, path: Path) -> str:
         f"  wall time   {res.wall_time:.2f} s",
         f"  wrote       {path} and {path.stem}_history.parquet",
     ])  # fmt: skip
+
+
+_Method = Annotated[
+    Method,
+    typer.Option(
+        help="Search method: scrambled Sobol points, CMA-ES, Optuna's TPE, or the paper's "
+        "random draws (docs/optimisers.md)."
+    ),
+]
+_Budget = Annotated[int | None, typer.Option(min=1, help="Candidates per p (default tuning.n).")]
+_Out = Annotated[
+    Path, typer.Option(help="Directory for tune_li_{v_law}_p{p}_{method}[_pair][_history].parquet.")
+]
+
+
+def search(
+    p: POpt,
+    method: _Method = Method.sobol,
+    budget: _Budget = None,
+    roots: RootsOpt = None,
+    complex_pair: PairOpt = False,
+    seed: SeedOpt = None,
+    jobs: JobsOpt = 2,
+    config: ConfigOpt = DEFAULT_CONFIG,
+    out: _Out = Path("results"),
+    v_law: VLawOpt = None,
+    chunk_size: ChunkOpt = None,
+    backend: LocalBackendOpt = LocalBackend.loky,
+    controller: ControllerOpt = None,
+    sets: SetOpt = None,
+    quiet: QuietOpt = False,
+    overwrite: OverwriteOpt = False,
+):
+    """Search the gains with Sobol points, CMA-ES or TPE on the run's scenario: two tables per p."""
+    from ..api import search as run
+
+    with run_guard():
+        run(p=p, method=method.value, budget=budget, roots=value(roots),
+            complex_pair=complex_pair, seed=seed, config=config, sets=sets or (), out=out,
+            v_law=value(v_law), controller=value(controller), jobs=jobs,
+            chunk_size=chunk_size, backend=backend.value, overwrite=overwrite,
+            progress=bars(quiet), on_result=lambda r: typer.echo(search_summary(r)))  # fmt: skip

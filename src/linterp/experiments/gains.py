@@ -25,7 +25,7 @@ def gains_directory(gains: str, results: Path | None, scenario_set: str = "robus
         if not present:
             raise LinterpError(
                 f"gains robust: no {base / 'robust'}/tune_{scenario_set}_*_candidates.parquet; "
-                f"run 'linterp tune --scenario-set {scenario_set} --out {base / 'robust'}' first",
+                f"run 'linterp robust --scenario-set {scenario_set} --out {base / 'robust'}' first",
                 param="gains",
             )
         for f in present:

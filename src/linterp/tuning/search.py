@@ -2,7 +2,7 @@
 
 :func:`search_single` evaluates candidates on the run's scenario (the Table 1 run), as
 ``linterp tune`` does; :func:`search_set` on S scenarios of a scenario set with a robust
-objective, as ``linterp tune --scenario-set`` does. Both return the run's usual result
+objective, as ``linterp robust --scenario-set`` does. Both return the run's usual result
 (a :class:`~linterp.tuning.montecarlo.TuneResult` or a
 :class:`~linterp.tuning.robust.RobustResult`, with one row per candidate, in the order
 evaluated) and the search's :class:`~linterp.tuning.optimize.Trace`, from which
@@ -13,9 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from pathlib import Path
 
 import numpy as np
 
+from ..io.names import history_path
+from ..io.results import write_history, write_tune
+from ..io.tables import stream_history
 from .montecarlo import TuneResult
 from .optimize import Trace, method_seed, optimise, search_space
 from .plan import ChunkPlan
@@ -29,7 +33,16 @@ from .robust import (
 from .sampling import _kernel_threads, draw_rows, run_chunk
 from .spec import RunSpec
 
-__all__ = ["search_single", "search_set", "history_columns", "SetEvaluator", "concat_robust"]
+__all__ = [
+    "SetEvaluator",
+    "concat_robust",
+    "history_columns",
+    "history_meta",
+    "search_set",
+    "search_single",
+    "search_tables",
+    "write_random_history",
+]
 
 
 def _sized(spec: RunSpec, budget: int) -> RunSpec:
@@ -140,3 +153,37 @@ def history_columns(trace: Trace, draw_columns: list[str], *, seed: int,
     cols["cost"] = np.asarray(trace.cost, dtype=float)
     cols["best_so_far"] = trace.best_so_far
     return cols
+
+
+def history_meta(spec: RunSpec, method: str, budget: int, **more) -> dict:
+    """What a history's metadata records: the run, the method, the box and the budget."""
+    return {
+        "controller": spec.controller, "p": spec.p, "v_law": spec.v_law, "seed": spec.seed,
+        "method": method, "budget": budget, "draw_columns": spec.draw_columns,
+        "ranges": {k: list(v) for k, v in spec.ranges.items()}, "config": spec.config.data,
+        "scenario": spec.scenario.name, **more,
+    }  # fmt: skip
+
+
+def write_random_history(spec: RunSpec, table_path) -> Path:
+    """The random search's history, from its finished results table (row group by row
+    group: memory does not grow with n), beside it (:func:`~linterp.io.names.history_path`)."""
+    gains = ["k", *(f"K{j + 1}" for j in range(spec.p))] if spec.controller == "li" else []
+    return stream_history(
+        table_path, spec.draw_columns, gains, history_meta(spec, "random", spec.n),
+        history_path(table_path),
+    )  # fmt: skip
+
+
+def search_tables(spec: RunSpec, method: str, stem: Path, *, population: int | None = None,
+                  progress=None) -> tuple[TuneResult, Trace, Path]:  # fmt: skip
+    """Run ``method`` with the spec's n as the budget and write its two tables,
+    ``{stem}.parquet`` (the candidates, as ``linterp tune`` writes them) and its history;
+    returns the result, the trace and the table's path."""
+    res, trace = search_single(spec, method, spec.n, population, progress=progress)
+    res.extra.update(draw_columns=spec.draw_columns, draws=f"method {method}")
+    path = write_tune(res, stem.parent, stem.name + ".parquet")
+    hist = history_columns(trace, spec.draw_columns, seed=spec.seed,
+                           gain_columns=res.param_columns)  # fmt: skip
+    write_history(hist, history_meta(spec, method, spec.n), history_path(stem))
+    return res, trace, path

@@ -1,0 +1,162 @@
+"""``robust_tune`` (gains tuned on a scenario set) and ``validate`` (held-out scenarios)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from ._common import DEFAULT_CONFIG, bar, config_of, ps_of
+from .tuning import pair_family, root_box
+
+__all__ = ["robust_tune", "validate"]
+
+
+def robust_tune(
+    *,
+    p,
+    scenario_set: str,
+    n: int | None = None,
+    n_scenarios: int = 32,
+    objective: str = "cvar:0.9",
+    cost: str = "reach",
+    reach_distance: float = 0.05,
+    antiwindup: str | None = None,
+    max_saturated_share: float | None = None,
+    method: str = "random",
+    roots: str | None = None,
+    complex_pair: bool = False,
+    seed: int | None = None,
+    config=DEFAULT_CONFIG,
+    sets: Sequence[str] = (),
+    out: str | Path = "results/robust",
+    v_law: str | None = None,
+    controller=None,
+    jobs: int = 2,
+    chunk_size: int | None = None,
+    backend: str = "loky",
+    overwrite: bool = False,
+    progress=None,
+    on_result: Callable | None = None,
+) -> list:
+    """Robust tuning (docs/robust-tuning.md): n candidates per p (the budget of
+    ``method``; the same draws as :func:`~linterp.api.tune` for ``random``), each on the
+    first ``n_scenarios`` scenarios of ``scenario_set`` (``nominal``, ``offset``,
+    ``robust`` or a TOML file), ranked by ``objective`` (mean, max, quantile:q, cvar:a) of
+    the per-scenario ``cost`` (reach, whole, iae); ``antiwindup`` (LI: none, conditional,
+    clamp:b, backcalc) and ``max_saturated_share`` as for ``linterp robust``.
+    Three tables per p in ``out`` (matrix, candidates, history; names:
+    :func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
+    per p is returned.
+    """
+    from .._files import ensure_writable_dir
+    from ..tuning.robust_tune import run_robust
+
+    ps = ps_of(p)
+    cfg = config_of(config, sets, root_box(roots))
+    sset, obj, options = _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios,
+                                      backend)  # fmt: skip
+    specs = _robust_specs(cfg, ps, sset, n_scenarios, n=n, seed=seed, v_law=v_law, jobs=jobs, backend=backend,
+                          controller=pair_family(controller, complex_pair), chunk_size=chunk_size,
+                          reach_distance=reach_distance, options=options)  # fmt: skip
+    out_dir = ensure_writable_dir(out)
+    evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
+                     reach_distance=reach_distance, options=options,
+                     max_saturated_share=max_saturated_share, chunk_size=chunk_size)  # fmt: skip
+    stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
+    runs = []
+    for spec, stem in zip(specs, stems, strict=True):
+        with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
+            ev = evaluator | {"progress": update}
+            runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))
+        if on_result is not None:
+            on_result(runs[-1])
+    return runs
+
+
+def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Path]:
+    """The stems of every p's three tables, none of which may exist without ``overwrite``."""
+    from ..io.names import ROBUST_TABLES, robust_stem, robust_table
+    from ..io.results import check_new_files
+
+    stems = [out_dir / robust_stem(sset.name, s.controller, s.p, antiwindup, method, pair)
+             for s in specs]  # fmt: skip
+    check_new_files([robust_table(s, t) for s in stems for t in ROBUST_TABLES], overwrite=overwrite)
+    return stems
+
+
+def _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios, backend):
+    """(scenario set, objective, anti-windup options), each checked before any work."""
+    from ..scenario.sets import load_scenario_set
+    from ..tuning.robust import cost_column, parse_antiwindup, parse_objective
+    from ..tuning.robust_tune import check_robust_run
+
+    check_robust_run(backend, n_scenarios)
+    sset = load_scenario_set(scenario_set)
+    obj = parse_objective(objective)
+    cost_column(cost)
+    options, _ = parse_antiwindup(antiwindup)
+    return sset, obj, options
+
+
+def _robust_specs(cfg, ps, sset, n_scenarios, *, reach_distance, options, **over):
+    """The run specs of robust tuning, with its split, anti-windup and memory checked."""
+    from ..errors import LinterpError
+    from ..tuning.robust import check_run, check_scenario_memory
+    from ..tuning.spec import resolve_run
+
+    specs = [resolve_run(cfg, p, **over) for p in ps]
+    check_run(specs[0].jobs, specs[0].backend, over.get("chunk_size"), reach_distance)
+    if options and specs[0].controller != "li":
+        raise LinterpError(
+            f"antiwindup applies to the li controller only; got `controller` {specs[0].controller}",
+            param="antiwindup",
+        )
+    for spec in specs:  # before the output directory is made (evaluate checks it again)
+        check_scenario_memory(sset, spec.n, n_scenarios)
+    return specs
+
+
+def validate(
+    *,
+    gains: str | Path,
+    scenario_set: str,
+    sim: int | None = None,
+    best: bool = False,
+    n_scenarios: int = 1000,
+    seed: int = 0,
+    cost: str = "reach",
+    reach_distance: float = 0.05,
+    threshold: float = 0.5,
+    confidence: float = 0.95,
+    label: str | None = None,
+    out: str | Path = "results/robust",
+) -> tuple[dict, Path]:
+    """Held-out validation of one row of a tuning table (``sim``, default the best) on
+    ``n_scenarios`` fresh scenarios of the set's validation stream (never used in
+    tuning): the cost distribution, the divergences and a Clopper–Pearson bound on
+    P(cost > threshold). Writes ``validate_{label}.parquet`` and ``.json`` in ``out``;
+    returns the summary and the JSON's path."""
+    from ..io.results import write_validation
+    from ..tuning.validation import validate_gains
+
+    _check_validate(sim, best, seed, cost, confidence, threshold)
+    summary, table = validate_gains(gains, sim, scenario_set, n_scenarios, seed, cost,
+                                    reach_distance, threshold, confidence, label, out)  # fmt: skip
+    return summary, write_validation(summary, table, out)
+
+
+def _check_validate(sim, best, seed, cost, confidence, threshold) -> None:
+    """Every option of ``validate`` checked before any work or file."""
+    import numpy as np
+
+    from ..errors import LinterpError
+    from ..tuning.robust import cost_column, exceedance_bound
+
+    if sim is not None and best:
+        raise LinterpError("give either `sim` N or `best`, not both", param="sim")
+    if seed < 0:
+        raise LinterpError(f"seed must be an integer >= 0; got {seed}", param="seed")
+    cost_column(cost)
+    exceedance_bound(0, 1, confidence)  # checks the range
+    if not np.isfinite(threshold) or threshold < 0:
+        raise LinterpError(f"threshold must be a number >= 0; got {threshold}", param="threshold")

@@ -1,0 +1,46 @@
+"""``export``: what ``linterp export`` does, as a keyword-only function."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import LinterpError
+
+__all__ = ["export"]
+
+
+def export(
+    *,
+    table: str | Path,
+    out: str | Path = "export",
+    sim: int | None = None,
+    best: bool = False,
+    lang: str = "c",
+    precision: str = "double",
+    antiwindup: str | None = None,
+    limits: tuple[float, float] | None = None,
+    clamp: float | None = None,
+    gate: float | None = None,
+    saturate_output: bool = False,
+    node_name: str | None = None,
+    check: bool = False,
+):
+    """Export row ``sim`` (default the best) of a tuning table: C99 code with golden
+    vectors (``lang="c"``), or its gains alone (json, toml, yaml); the anti-windup
+    settings (our extension) are baked into the C. With ``check`` the golden test is
+    compiled and run (needs a C compiler). Returns the
+    :class:`~linterp.export.ExportResult` and the test's completed process (or None)."""
+    from . import export_controller
+
+    if check and lang != "c":
+        raise LinterpError("check needs `lang` c", param="check")
+    options = {"antiwindup": antiwindup, "limits": limits, "clamp": clamp, "gate": gate,
+               "saturate_output": saturate_output}  # fmt: skip
+    res = export_controller(table, out_dir=out, sim=sim, best=True if best else None, lang=lang,
+                            precision=precision, options=options, node_name=node_name)  # fmt: skip
+    proc = None
+    if check:
+        from .native import run_golden_test
+
+        proc = run_golden_test(out, res.spec.stem)
+    return res, proc
