@@ -9,6 +9,7 @@ import pytest
 
 import linterp as L
 from linterp.core.controllers import LIState, linear_velocity, wrap_angle
+from linterp.core.engine import simulate as numpy_simulate
 from linterp.errors import LinterpError
 from linterp.experiments import build_controller, resolve_specs
 from linterp.scenario.config import load_config
@@ -102,7 +103,7 @@ def test_default_whole_run_on_pioneer_unchanged():
     ref = L.square(TS, side=2.0, speed=0.3, start=(1.0, 1.0))
     plant = L.Pioneer()
     ctrl = L.LinearInterpolation.from_roots([0.88, 0.89, 0.885], TS)
-    a = L.simulate(ctrl, plant, ref, np.zeros(3), 120)
+    a = numpy_simulate(ctrl, plant, ref, np.zeros(3), 120)  # the reference, like b
     b = L.simulate(Transcribed(ctrl), plant, ref, np.zeros(3), 120)
     assert np.abs(a.V).max() > 10  # it does wind up
     np.testing.assert_array_equal(a.states, b.states)

@@ -9,6 +9,7 @@ from helpers import TABLE1_POSE0, TABLE1_SPEEDS0, TS
 
 import linterp as L
 from linterp.core.cost import METRICS
+from linterp.core.engine import simulate as numpy_simulate
 
 N_SHORT = 80
 
@@ -152,7 +153,8 @@ def test_non_finite_controls_are_flagged_at_their_step(rng):
     ref = L.sinusoid(TS, 10.0)
     inner = L.LinearInterpolation.from_roots(rng.uniform(0.88, 0.99, (3, 3)), TS)
     res = L.simulate(NaNAt(inner, 1, 37), L.Kinematic(), ref, (0.0, 0.0, np.pi / 4))
-    clean = L.simulate(inner, L.Kinematic(), ref, (0.0, 0.0, np.pi / 4))
+    # the numpy engine on both sides (a custom controller runs there)
+    clean = numpy_simulate(inner, L.Kinematic(), ref, (0.0, 0.0, np.pi / 4))
     np.testing.assert_array_equal(res.diverged_at, [-1, 37, -1])
     assert np.isfinite(res.states).all() and np.isfinite(res.V).all()
     assert (res.states[37:, :, 1] == clean.states[37, :, 1]).all()

@@ -11,14 +11,14 @@ import pytest
 from helpers import pinned_atan2
 
 import linterp as L
-from linterp import native
+from linterp import native, tuning
 from linterp.core.controllers import LinearInterpolation
 from linterp.core.cost import METRICS
 from linterp.errors import LinterpError
 from linterp.native import loop as kernel
 from linterp.scenario import Scenario
 from linterp.scenario.config import load_config
-from linterp.tuning import sampling as tuning
+from linterp.tuning.sampling import use_kernel
 from linterp.tuning.spec import resolve_run
 
 pytestmark = pytest.mark.skipif(not native.available(), reason="compiled loop not built")
@@ -114,7 +114,7 @@ def test_run_chunk_kernel_equals_numpy_path(monkeypatch, controller, p):
     draws = tuning.draw(spec)
     fast = tuning.run_chunk(spec, draws, threads=2)
     monkeypatch.setenv("LINTERP_NATIVE", "0")
-    assert not tuning.kernel_enabled()
+    assert not use_kernel(spec)
     with pinned_atan2():
         slow = tuning.run_chunk(spec, draws)
     assert fast.keys() == slow.keys()
@@ -187,9 +187,9 @@ import sys
 {block}
 import numpy as np
 from linterp.scenario.config import load_config
-from linterp.tuning import sampling
-res = sampling.tune(load_config("configs/table1.toml"), 0, n=4, jobs=1, backend="sequential")
-res2 = sampling.tune(load_config("configs/table1.toml"), 1, n=4, jobs=1, backend="sequential")
+from linterp.tuning import montecarlo
+res = montecarlo.tune(load_config("configs/table1.toml"), 0, n=4, jobs=1, backend="sequential")
+res2 = montecarlo.tune(load_config("configs/table1.toml"), 1, n=4, jobs=1, backend="sequential")
 print(np.isfinite(res.columns["cost"]).all(), np.isfinite(res2.columns["cost"]).all())
 """
 

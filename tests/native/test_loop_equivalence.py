@@ -269,9 +269,9 @@ def test_table1_workload_to_1e12(table1_reference, v_law):
 
 
 @pytest.mark.parametrize("aw", ["none", "conditional", "backcalc"])
-def test_scenario_costs_equal_the_recorded_numpy_metrics(aw):
-    """Robust tuning's columns, accumulated online in C, against the numpy path that
-    records every run and derives them (tuning.robust.scenario_metrics)."""
+def test_scenario_costs_equal_the_numpy_metrics(aw):
+    """Robust tuning's columns, accumulated online in C, against the numpy path, which
+    runs the tiled batch costs-only (tuning.robust.run_block_numpy)."""
     from linterp.scenario.config import load_config
     from linterp.scenario.sets import load_scenario_set
     from linterp.tuning import robust

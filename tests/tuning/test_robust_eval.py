@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from helpers import ROOT
 
+from linterp import simulate  # the compiled loop, as the cost matrix
 from linterp.core.cost import CostWindow
-from linterp.core.engine import simulate
 from linterp.errors import LinterpError
 from linterp.plants import ActuatorDisturbance, Pioneer
 from linterp.scenario import Scenario

@@ -130,11 +130,16 @@ def golden_trace(spec) -> Golden:
     no longer the controller's output) or when the replay of the recorded poses does not
     reproduce the recorded controls bit for bit (an engine/controller mismatch).
     """
+    from linterp.core.engine import simulate
     from linterp.scenario import Scenario
 
     scenario = Scenario.from_config(spec.config)
     ctrl = spec.controller()
-    res = scenario.run(ctrl, record=True)
+    # the numpy reference's run, so that its replay below is exact (the compiled loop
+    # agrees with it to round-off; the exported C is judged against it with TOLERANCE)
+    res = simulate(ctrl, scenario.run_plant(), scenario.reference, scenario.pose0,
+                   scenario.n_steps, speeds0=scenario.speeds0, record=True,
+                   window=scenario.window, divergence_distance=scenario.divergence_distance)  # fmt: skip
     if res.diverged[0]:
         raise LinterpError(
             f"sim {spec.sim} diverges at sample {int(res.diverged_at[0])} on its scenario; "

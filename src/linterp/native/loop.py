@@ -61,6 +61,12 @@ def unsupported(controller, plant, reference=None) -> str | None:
     inner = plant.plant if type(plant) is ActuatorDisturbance else plant
     if type(inner) not in (Kinematic, UncertainKinematic, Pioneer, MobileSim):
         return f"plant {type(inner).__name__} is not covered by the compiled loop"
+    if type(plant) is ActuatorDisturbance and np.shape(plant.deltas)[-1] not in (
+        1,
+        controller.batch,
+    ):
+        # the numpy engine's own message names the mismatch
+        return "disturbance deltas whose batch differs from the controller's"
     return None
 
 
@@ -408,20 +414,22 @@ class CompiledController:
         return V, W, mem
 
 
-def closed_loop(controller, plant, reference, pose0, n_steps=None, *, on_step=None, **kw):
+def closed_loop(controller, plant, reference, pose0, n_steps=None, *, on_step=None,
+                threads=None, **kw):  # fmt: skip
     """Every workload's closed loop: the compiled one where it covers the run; else the
     numpy engine, with the compiled controller step where only the plant is not covered
     (the MuJoCo plant), and the numpy controller where the controller is not.
 
     With ``on_step`` (progress after every step) the numpy engine runs, as before.
-    Arguments and result: those of :func:`linterp.core.engine.simulate`.
+    Arguments and result: those of :func:`linterp.core.engine.simulate`, plus
+    ``threads`` for the compiled loop.
     """
     from ..core.engine import simulate as numpy_simulate
     from . import notice_fallback
 
     notice_fallback()
     if on_step is None and extension() is not None:
-        res = simulate(controller, plant, reference, pose0, n_steps, **kw)
+        res = simulate(controller, plant, reference, pose0, n_steps, threads=threads, **kw)
         if res is not None:
             return res
         if unsupported(controller, Kinematic()) is None:
