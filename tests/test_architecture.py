@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import ast
 import re
+import sys
 
-import tomllib
 from helpers import ROOT
 
 import linterp
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10, the declared minimum: the backport that src uses too
+    import tomli as tomllib
 
 SRC = ROOT / "src" / "linterp"
 # numba kernels are one straight-line loop each, kept whole so numba can fuse them
@@ -43,3 +48,31 @@ def test_no_document_cites_notes_a_user_cannot_see():
     places += [*(ROOT / "configs").glob("*.toml"), ROOT / "Makefile"]
     cited = [str(p.relative_to(ROOT)) for p in places if "NOTES §" in p.read_text()]
     assert not cited, cited
+
+
+def _guarded(node: ast.AST, parents: dict) -> bool:
+    """True when ``node`` sits under ``if sys.version_info >= (3, 11)`` or in a ``try``
+    whose handler catches the ImportError of Python 3.10."""
+    while node in parents:
+        node = parents[node]
+        if isinstance(node, ast.If) and "version_info" in ast.unparse(node.test):
+            return True
+        if isinstance(node, ast.Try) and any(
+            "ImportError" in ast.unparse(h.type or ast.Name("BaseException")) for h in node.handlers
+        ):
+            return True
+    return False
+
+
+def test_tomllib_is_imported_only_with_the_python_310_fallback():
+    """tomllib is in the standard library from Python 3.11; requires-python is >= 3.10, so
+    a bare ``import tomllib`` breaks import (and test collection) on 3.10."""
+    bare = []
+    for path in sorted([*SRC.rglob("*.py"), *(ROOT / "tests").rglob("*.py")]):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        parents = {c: n for n in ast.walk(tree) for c in ast.iter_child_nodes(n)}
+        for node in ast.walk(tree):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if "tomllib" in names and not _guarded(node, parents):
+                bare.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert not bare, bare

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import json
+from importlib.metadata import version
 
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, small_config
 from typer.testing import CliRunner
 
 from linterp.cli import app
 from linterp.errors import LinterpError
-from linterp.io.results import read_tune
+from linterp.io.results import read_tune, write_tune
 from linterp.scenario.sets import SETS_DIR
+from linterp.tuning import tune
 
 runner = CliRunner()
 
@@ -41,6 +43,9 @@ def test_cli_tune_and_validate(tmp_path):
     assert res.exit_code == 0, res.output
     s = json.loads((tmp_path / "validate_tune_tiny_li_p1_candidates.json").read_text())
     assert s["n_scenarios"] == 5 and s["stream"] == 1 and s["row"].startswith("best by mean")
+    # the libraries that computed them: numpy (the runs), scipy (the Clopper-Pearson bound)
+    assert set(meta["versions"]) == {"numpy"} and meta["versions"]["numpy"] == np.__version__
+    assert s["versions"] == {"numpy": np.__version__, "scipy": version("scipy")}
 
 
 @pytest.mark.parametrize(
@@ -152,7 +157,7 @@ def test_cli_bad_input_is_one_line_and_creates_nothing(tmp_path, command, extra,
         args = [
             "validate",
             "--gains",
-            str(ROOT / "results/tune_li_lsq_p1.parquet"),
+            str(write_tune(tune(small_config(), 1, n=6, seed=0, jobs=1), tmp_path / "gains")),
             "--scenario-set",
             "offset",
         ]

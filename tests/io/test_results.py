@@ -136,6 +136,37 @@ def test_metadata_is_deterministic(tmp_path, monkeypatch):
         write_tune(tune(small_config(), 1, n=6, seed=2, jobs=1), tmp_path / "d")
 
 
+def test_every_file_records_the_numerical_libraries_versions(tmp_path, run2):
+    """numpy in every file; mujoco only where the plant is MuJoCo's, scipy only where a
+    search method drew with it; a writer's own ``versions`` is kept."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from linterp.io.results import read_frame, with_versions, write_columns, write_frame
+
+    try:
+        mujoco = version("mujoco")
+    except PackageNotFoundError:  # the optional extra is absent: said so, not guessed
+        mujoco = "not installed"
+    _, meta = read_tune(write_tune(run2, tmp_path))
+    assert meta["versions"] == {"numpy": np.__version__}
+    mj = with_versions({"config": {"plant": {"kind": "mujoco"}}})["versions"]
+    assert mj == {"numpy": np.__version__, "mujoco": mujoco}
+    assert with_versions({"plant": "mujoco"})["versions"]["mujoco"] == mujoco
+    assert with_versions({"method": "sobol"})["versions"]["scipy"] == version("scipy")
+    assert "scipy" not in with_versions({"method": "random"})["versions"]
+    assert "scipy" in with_versions({"draws": "method cmaes"})["versions"]
+    own = {"versions": {"numpy": "1.0"}}
+    assert with_versions(own) is own
+    import pandas as pd
+
+    df = pd.DataFrame({"x": [1.0]})
+    assert read_frame(write_frame(df, {"plant": "pioneer"}, tmp_path / "f.parquet"))[1][
+        "versions"
+    ] == {"numpy": np.__version__}
+    history = write_columns({"x": np.ones(2)}, {"method": "sobol"}, tmp_path / "h.parquet")
+    assert "scipy" in json.loads(pq.read_schema(history).metadata[b"linterp"])["versions"]
+
+
 def test_unreadable_files(tmp_path):
     with pytest.raises(LinterpError, match="does not exist"):
         read_tune(tmp_path / "tune_li_lsq_p0.parquet")

@@ -80,7 +80,9 @@ def calibrate(
         from dataclasses import asdict
 
         from .._files import atomic_path
+        from .._version import library_versions
 
+        record = asdict(res) | {"plant": params, "versions": library_versions("mujoco")}
         with atomic_path(out) as tmp:
-            tmp.write_text(json.dumps(asdict(res) | {"plant": params}, indent=2) + "\n")
+            tmp.write_text(json.dumps(record, indent=2) + "\n")
         typer.echo(f"  wrote {out}")

@@ -4,10 +4,11 @@ Columns: ``sim, r1..r{p+1}, k, K1..K{p}, cost, iae, ise, effort, status, diverge
 p, v_law, controller, scenario`` (the draw and gain columns are those of the controller
 family; the last four repeat the run's identity on every row, so a concatenation of
 files stays meaningful). The file's key-value metadata ``linterp`` holds JSON: the full
-resolved config, seed, p, n, v_law, controller, package version and how the run was
-split. It holds no wall-clock time, so the same run writes the same bytes (a re-run of
-``make table1`` leaves ``git status`` clean); with ``SOURCE_DATE_EPOCH`` set, that time
-is recorded as ``created``.
+resolved config, seed, p, n, v_law, controller, package version, the versions of the
+numerical libraries that computed it (``versions``: numpy, and mujoco or scipy where
+used) and how the run was split. It holds no wall-clock time, so the same run writes the
+same bytes (a re-run of ``make table1`` leaves ``git status`` clean); with
+``SOURCE_DATE_EPOCH`` set, that time is recorded as ``created``.
 
 File names never overlap under a glob: ``tune_li_{v_law}_p{p}.parquet`` for the LI
 controller (``tune_li_lsq_p2.parquet``, ``tune_li_paper_p2.parquet``) and
@@ -31,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path, ensure_writable_dir, ensure_writable_file
-from .._version import __version__
+from .._version import __version__, library_versions
 from ..core.cost import METRICS
 from ..errors import LinterpError
 
@@ -46,6 +47,7 @@ __all__ = [
     "tune_columns_table",
     "history_columns_of",
     "run_metadata",
+    "with_versions",
     "read_tune_meta",
     "tune_columns_of",
     "write_table",
@@ -139,7 +141,7 @@ def tune_columns_table(cols: dict[str, np.ndarray], meta: dict):
     results table goes through, whole or one row group at a time (no pandas)."""
     from .. import _arrow
 
-    blob = json.dumps(meta, sort_keys=True).encode()
+    blob = json.dumps(with_versions(meta), sort_keys=True).encode()
     return _arrow.table(cols, strings=_STRING_COLUMNS, metadata={META_KEY: blob})
 
 
@@ -160,7 +162,7 @@ def columns_table(cols: dict, meta: dict):
 
     cols = {k: np.asarray(v) for k, v in cols.items()}
     strings = [k for k, v in cols.items() if v.dtype == object]
-    meta_json = json.dumps(meta, sort_keys=True, default=_json_default).encode()
+    meta_json = json.dumps(with_versions(meta), sort_keys=True, default=_json_default).encode()
     return _arrow.table(cols, strings=strings, metadata={META_KEY: meta_json})
 
 
@@ -220,6 +222,25 @@ def created_time() -> str | None:
             f"SOURCE_DATE_EPOCH must be an integer number of seconds; got {epoch!r}"
         ) from None
     return when.isoformat(timespec="seconds")
+
+
+# search methods whose draws go through scipy (optimize._Sobol, optimize._CMA)
+_SCIPY_METHODS = ("sobol", "cmaes")
+
+
+def with_versions(meta: dict) -> dict:
+    """``meta`` with ``versions``: the libraries that computed the result
+    (:func:`linterp._version.library_versions`), unless the writer already set them.
+    The plant comes from the run's config (``config.plant.kind``) or the experiments'
+    ``plant``; scipy from a search method that draws with it."""
+    if "versions" in meta:
+        return meta
+    cfg = meta.get("config")
+    plant = cfg.get("plant", {}).get("kind") if isinstance(cfg, dict) else meta.get("plant")
+    method = meta.get("method") or str(meta.get("draws", "")).removeprefix("method ")
+    plant = plant if isinstance(plant, str) else None
+    versions = library_versions(plant, scipy=method in _SCIPY_METHODS)
+    return {**meta, "versions": versions}
 
 
 def tune_metadata(result) -> dict:
@@ -429,7 +450,7 @@ def write_frame(df, meta: dict, target: str | Path) -> Path:
 
     table = pa.Table.from_pandas(df, preserve_index=False)
     md = dict(table.schema.metadata or {})
-    md[META_KEY] = json.dumps(meta, sort_keys=True, default=_json_default).encode()
+    md[META_KEY] = json.dumps(with_versions(meta), sort_keys=True, default=_json_default).encode()
     return write_table(table.replace_schema_metadata(md), target)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path, ensure_writable_dir
+from .._version import library_versions
 from ..errors import LinterpError
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
@@ -124,6 +125,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
+        versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     return summary, table
 
