@@ -344,6 +344,39 @@ def test_simulate_from_a_tuning_table_and_plot_a_saved_run(tmp_path):
               "vfo", "--config", TABLE1, *FAST)  # fmt: skip
     vfo, _ = read_tune(out / "tune_vfo_p0.parquet")
     assert res.exit_code == 0 and f"C^Φ = {vfo['cost'][2]:.6g}" in res.stdout, res.output
+    # --best names the default (the minimum-cost run); with --sim it is refused, in one line
+    res = run(
+        "simulate", "--gains", out / "tune_li_lsq_p1.parquet", "--best", "--config", TABLE1, *FAST
+    )
+    assert res.exit_code == 0 and f"sim {best}" in res.stdout, res.output
+    other = (best + 1) % len(df)
+    res = run(
+        "simulate",
+        "--gains",
+        out / "tune_li_lsq_p1.parquet",
+        "--sim",
+        other,
+        "--config",
+        TABLE1,
+        *FAST,
+    )
+    assert res.exit_code == 0 and f"sim {other}" in res.stdout, res.output
+    both = [
+        "--gains",
+        out / "tune_li_lsq_p1.parquet",
+        "--sim",
+        1,
+        "--best",
+        "--out",
+        tmp_path / "x.csv",
+    ]
+    assert_error(
+        run("simulate", *both, "--config", TABLE1), "give either --sim N or --best, not both"
+    )
+    assert not (tmp_path / "x.csv").exists()
+    assert_error(
+        run("simulate", "--p", 1, "--roots", "0.9,0.9", "--best"), "--best needs --gains FILE"
+    )
     assert_error(run("simulate", "--controller", "vfo", "--config", TABLE1), "needs --gains")
     assert_error(run("simulate", "--gains", out / "tune_vfo_p0.parquet", "--controller", "li",
                      "--config", TABLE1), "differs from the gains file")  # fmt: skip

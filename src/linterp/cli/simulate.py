@@ -106,6 +106,9 @@ def simulate(
     sim: Annotated[
         int | None, typer.Option(min=0, help="With --gains: this run of the table, not the best.")
     ] = None,
+    best: Annotated[
+        bool, typer.Option("--best", help="With --gains: its minimum-cost run (the default).")
+    ] = False,
     controller: _Controller = None,
     config: ConfigOpt = DEFAULT_CONFIG,
     out: Annotated[Path | None, typer.Option(help="Per-step table (.parquet or .csv).")] = None,
@@ -116,11 +119,13 @@ def simulate(
     sets: SetOpt = None,
 ):
     """One closed-loop run: the LI controller with given roots, or any family's gains from
-    a tuning table (--gains, its best run or --sim N)."""
+    a tuning table (--gains, its best run, --best, or --sim N)."""
     from ..scenario.scenario import Scenario
 
-    if sim is not None and gains is None:
-        raise LinterpError("--sim needs --gains FILE")
+    if sim is not None and best:
+        raise LinterpError("give either --sim N or --best, not both")
+    if (sim is not None or best) and gains is None:
+        raise LinterpError(f"{'--sim' if sim is not None else '--best'} needs --gains FILE")
     cfg = load_cli_config(config, sets)
     scen = Scenario.from_config(cfg)
     _check_outputs(out, plot)
