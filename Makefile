@@ -9,7 +9,8 @@ CONFIG  ?= configs/table1.toml
 # src on the path too, so the targets also work from a checkout without installing
 LINTERP  = PYTHONPATH=src $(PYTHON) -m linterp
 
-.PHONY: install warm test table1 atrest bench bench-tuning lint format clean
+.PHONY: install warm test table1 atrest bench bench-tuning lint format clean baselines \
+	robust robust-tune robust-validate robust-offset robust-whole robust-experiments robust-summary
 
 install:
 	$(PYTHON) -m pip install -e '.[dev,all]'
@@ -25,11 +26,12 @@ test:
 
 # Table 1 and Fig. 2: tune p = 0, 1, 2 with the stable V law and with the literal `paper`
 # law (same seed, same roots), then the report (results/report/report.md + PNGs), which
-# only reads them.
+# only reads them (--no-robust: not results/robust either, so a re-run on a clone
+# leaves `git status` clean; the robust tables are `make robust`'s summary.md).
 table1:
 	$(LINTERP) tune --p all --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --quiet --overwrite
 	$(LINTERP) tune --p all --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --v-law paper --quiet --overwrite
-	$(LINTERP) report --results $(RESULTS) --out $(RESULTS)/report
+	$(LINTERP) report --results $(RESULTS) --out $(RESULTS)/report --no-robust
 
 # The documented alternative start: robot at rest on the reference (docs/reproduction.md).
 # Renamed, so its report and figure titles do not claim the robot starts moving.
@@ -40,10 +42,12 @@ atrest:
 	$(LINTERP) report --results $(RESULTS)/atrest --out $(RESULTS)/atrest/report --no-paper-law
 
 # Performance benchmark of the Table 1 workload (docs/performance.md): prints a table and
-# writes results/bench.json. Several minutes; never part of `make test`.
+# writes benchmarks/results/bench.json (machine-specific, beside the benchmarks). Several
+# minutes; never part of `make test`.
+BENCH_OUT ?= benchmarks/results
 bench:
-	PYTHONPATH=src $(PYTHON) benchmarks/bench_table1.py --out $(RESULTS)/bench.json
-	PYTHONPATH=src $(PYTHON) benchmarks/bench_kernel.py --out $(RESULTS)/bench_kernel.json --doc docs/performance-kernel.md
+	PYTHONPATH=src $(PYTHON) benchmarks/bench_table1.py --out $(BENCH_OUT)/bench.json
+	PYTHONPATH=src $(PYTHON) benchmarks/bench_kernel.py --out $(BENCH_OUT)/bench_kernel.json --doc docs/performance-kernel.md
 
 # ruff (format and rules, complexity included) and the layer contracts of pyproject.toml
 # Search methods against random search on budget, 20 seeds each (docs/optimisers.md);
@@ -59,7 +63,7 @@ lint:
 format:
 	$(PYTHON) -m ruff format src tests
 
-# untracked build output only: the results are tracked and stay
+# untracked build output only: results/ stays (its raw outputs are ignored, not removed)
 clean:
 	rm -rf build dist src/*.egg-info .pytest_cache .ruff_cache .hypothesis .benchmarks
 	find . -name __pycache__ -type d -prune -not -path './.venv/*' -exec rm -rf {} +
@@ -72,9 +76,7 @@ clean:
 # LI controller with our (not the paper's) anti-windup options.
 EXPERIMENTS_OUT ?= $(RESULTS)/experiments
 .PHONY: experiments
-experiments:
-	$(LINTERP) tune --controller vfo --p 0 --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --quiet --overwrite
-	$(LINTERP) tune --controller kanayama --p 0 --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --quiet --overwrite
+experiments: baselines
 	$(LINTERP) experiment all --results $(RESULTS) --out $(EXPERIMENTS_OUT)
 	$(LINTERP) experiment all --results $(RESULTS) --out $(EXPERIMENTS_OUT)/kinematic --plant kinematic
 	$(LINTERP) experiment all --results $(RESULTS) --out $(EXPERIMENTS_OUT)/no-saturation --set plant.saturate=false --set plant.saturate_accel=false
@@ -95,4 +97,90 @@ mujoco:
 	$(LINTERP) tune --controller kanayama --p 0 --n 50 --jobs $(JOBS) --config configs/mujoco.toml --out $(MUJOCO_OUT) --quiet --overwrite
 	$(LINTERP) report --results $(MUJOCO_OUT) --out $(MUJOCO_OUT)/report --no-paper-law
 	$(LINTERP) experiment all --config configs/experiments_mujoco.toml --out $(MUJOCO_OUT)/experiments
+	$(LINTERP) experiment circles --config configs/experiments_mujoco.toml --out $(MUJOCO_OUT)/experiments-friction0.6 --set plant.friction=0.6
 	PYTHONPATH=src $(PYTHON) scripts/mujoco_robustness.py
+
+# The baselines C4 (VFO) and C5 (Kanayama) tuned on the Table 1 scenario:
+# results/tune_vfo_p0.parquet and tune_kanayama_p0.parquet (make experiments and make
+# robust read them).
+baselines:
+	$(LINTERP) tune --controller vfo --p 0 --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --quiet --overwrite
+	$(LINTERP) tune --controller kanayama --p 0 --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --quiet --overwrite
+
+# Robust tuning and held-out validation (docs/robust-tuning.md). Every row is chosen with
+# --best (the table's own objective, or its cost for a Table 1 file), never by row
+# number. `make robust` runs all of it, about 30 min on 2 free cores; its parts:
+#   robust-tune         n = 1000 candidates x S = 32 scenarios of the 'robust' set per
+#                       controller, cvar:0.9 (results/robust/tune_robust_*_{candidates,matrix}.parquet)
+#   robust-validate     Table 1 and robust gains on 1000 fresh 'robust' scenarios
+#   robust-offset       the same on the 'offset' set (results/robust/offset), and the
+#                       'robust' gains on 1000 fresh 'offset' scenarios (validate-offset)
+#   robust-whole        tuned and validated under the whole-run cost (results/robust/whole,
+#                       validate-whole)
+#   robust-experiments  Sec. 5 with the robust gains, and each circle in its own run
+#   robust-summary      results/robust/summary.md and robust_validation.png, from the files
+# robust-validate and robust-experiments read the Table 1 files and `make baselines`'.
+ROBUST      = $(RESULTS)/robust
+ROBUST_TUNE = $(LINTERP) tune --n 1000 --n-scenarios 32 --objective cvar:0.9 --jobs $(JOBS) --quiet --overwrite
+VALIDATE    = $(LINTERP) validate --n-scenarios 1000 --seed 0 --best
+robust: robust-tune robust-validate robust-offset robust-whole robust-experiments robust-summary
+
+robust-tune:
+	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 0,1,2
+	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 0 --controller vfo
+	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 0 --controller kanayama
+	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 1,2 --antiwindup conditional
+	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 1,2 --antiwindup backcalc:0.3
+
+# labels table1_* (the Table 1 gains) and robust_* (the robust gains), as summary.md names them
+robust-validate:
+	for p in 0 1 2; do \
+	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(RESULTS)/tune_li_lsq_p$$p.parquet --label table1_li_p$$p && \
+	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(ROBUST)/tune_robust_li_p$${p}_candidates.parquet --label robust_li_p$$p || exit 1; \
+	done
+	for c in vfo kanayama; do \
+	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(RESULTS)/tune_$${c}_p0.parquet --label table1_$$c && \
+	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(ROBUST)/tune_robust_$${c}_p0_candidates.parquet --label robust_$$c || exit 1; \
+	done
+	for s in li_p1_conditional li_p2_conditional li_p1_backcalc03 li_p2_backcalc03; do \
+	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(ROBUST)/tune_robust_$${s}_candidates.parquet --label robust_$$s || exit 1; \
+	done
+
+robust-offset:
+	$(ROBUST_TUNE) --scenario-set offset --out $(ROBUST)/offset --p 0,1,2
+	$(ROBUST_TUNE) --scenario-set offset --out $(ROBUST)/offset --p 0 --controller vfo
+	$(ROBUST_TUNE) --scenario-set offset --out $(ROBUST)/offset --p 0 --controller kanayama
+	$(ROBUST_TUNE) --scenario-set offset --out $(ROBUST)/offset --p 1,2 --antiwindup conditional
+	for s in li_p0 li_p1 li_p2 vfo_p0 kanayama_p0 li_p1_conditional li_p2_conditional; do \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/offset --gains $(ROBUST)/offset/tune_offset_$${s}_candidates.parquet --label offset_$$s || exit 1; \
+	done
+	for p in 0 1 2; do \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(RESULTS)/tune_li_lsq_p$$p.parquet --label table1_li_p$$p && \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(ROBUST)/tune_robust_li_p$${p}_candidates.parquet --label robust_li_p$$p || exit 1; \
+	done
+	for c in vfo kanayama; do \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(RESULTS)/tune_$${c}_p0.parquet --label table1_$$c && \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(ROBUST)/tune_robust_$${c}_p0_candidates.parquet --label robust_$$c || exit 1; \
+	done
+
+# the best cvar:0.9 gains under the whole-run cost: tuned with --cost whole, so that
+# --best is that row (scripts/robust_cost_choice.py recomputes it from robust-tune's matrices)
+robust-whole:
+	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 0,1,2
+	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 1,2 --antiwindup conditional
+	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 0 --controller vfo
+	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 0 --controller kanayama
+	for s in li_p0 li_p1 li_p2 li_p1_conditional li_p2_conditional vfo kanayama; do \
+	  f=$$s; case $$s in vfo|kanayama) f=$${s}_p0;; esac; \
+	  $(VALIDATE) --scenario-set robust --cost whole --threshold 20 --out $(ROBUST)/validate-whole \
+	    --gains $(ROBUST)/whole/tune_robust_$${f}_candidates.parquet --label $$s || exit 1; \
+	done
+
+# --gains robust exports the best cvar:0.9 rows of robust-tune to results/robust/gains first
+robust-experiments:
+	$(LINTERP) experiment all --gains robust --out $(ROBUST)/experiments
+	$(LINTERP) experiment circles --separate-circles --results $(RESULTS) --out $(ROBUST)/single-circles/table1
+	$(LINTERP) experiment circles --separate-circles --gains robust --out $(ROBUST)/single-circles/robust
+
+robust-summary:
+	PYTHONPATH=src $(PYTHON) -c "from linterp.report.robust import write_summary; print('wrote', write_summary('$(ROBUST)'))"

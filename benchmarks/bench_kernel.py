@@ -18,10 +18,10 @@ d. peak resident memory of the ``linterp tune`` command (costs-only, the table s
 
 The machine's load average is recorded at the start of every measurement (the machine
 may be shared). Without ``cc`` the C comparisons are skipped and the report says so.
-Writes results/bench_kernel.json and docs/performance-kernel.md's table of numbers.
+Writes benchmarks/results/bench_kernel.json and docs/performance-kernel.md's table of numbers.
 
 Usage: PYTHONPATH=src python benchmarks/bench_kernel.py [--runs 5] [--only a,b,c,d]
-       [--n-throughput 100000] [--n-memory 100000,1000000] [--memory-steps 20] [--out results/bench_kernel.json]
+       [--n-throughput 100000] [--n-memory 100000,1000000] [--memory-steps 20] [--out benchmarks/results/bench_kernel.json]
 """
 
 from __future__ import annotations
@@ -277,7 +277,7 @@ def main() -> None:
     ap.add_argument("--n-throughput", type=int, default=100_000)
     ap.add_argument("--n-memory", default="100000,1000000")
     ap.add_argument("--memory-runs", type=int, default=None, help="default: --runs")
-    ap.add_argument("--out", type=Path, default=ROOT / "results" / "bench_kernel.json")
+    ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "bench_kernel.json")
     ap.add_argument("--doc", type=Path, default=ROOT / "docs" / "performance-kernel.md")
     ap.add_argument("--memory-steps", type=int, default=20)
     args = ap.parse_args()

@@ -19,7 +19,7 @@ the Dask path is (t_dask − t_loky2) / t_loky2, in wall time and in CPU time (t
 plus all its worker processes, via psutil, which distributed brings): on a shared machine
 the CPU figure is the one that survives other jobs' load.
 
-    PYTHONPATH=src python benchmarks/bench_scale.py --n 10000,100000 --out results/scaling.json
+    PYTHONPATH=src python benchmarks/bench_scale.py --n 10000,100000 --out benchmarks/results/scaling/bench_scale.json
 
 Wall-clock numbers depend on the machine and on whatever else runs on it: the figures in
 docs/scaling.md come from a 2-core machine shared with other jobs; the load average is

@@ -18,10 +18,10 @@ One run measures, on this machine:
 Before any time is reported, the costs of the fast paths are checked against the scalar
 loop (relative difference ≤ 1e-9 on every run both did) and against each other (jobs 1
 vs jobs 2, numba vs numpy: identical bits); a mismatch aborts without writing results.
-Writes results/bench.json (atomically) and prints a table.
+Writes benchmarks/results/bench.json (atomically) and prints a table.
 
 Usage: PYTHONPATH=src python benchmarks/bench_table1.py [--repeat 3] [--scalar-runs 10]
-       [--sizes 100,1000,10000,100000] [--numpy-max-n 10000] [--out results/bench.json]
+       [--sizes 100,1000,10000,100000] [--numpy-max-n 10000] [--out benchmarks/results/bench.json]
 """
 
 from __future__ import annotations
@@ -302,7 +302,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scalar-runs", type=int, default=10)
     ap.add_argument("--sizes", default="100,1000,10000,100000")
     ap.add_argument("--numpy-max-n", type=int, default=10000)
-    ap.add_argument("--out", default=str(ROOT / "results" / "bench.json"))
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench.json"))
     ap.add_argument("--child", choices=("tune", "scalar", "throughput"))
     ap.add_argument("--n", type=int, default=0)
     a = ap.parse_args(argv)

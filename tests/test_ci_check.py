@@ -1,5 +1,6 @@
-"""The CI check of a reproduced Table 1 (.ci/check_table1.py) passes on the committed
-results and fails on each defect it is meant to catch."""
+"""The CI check of a reproduced Table 1 (.ci/check_table1.py) passes on a Table 1 made
+here (n = 1000 per p, as the check demands, on 8 s of the scenario) and fails on each
+defect it is meant to catch. The committed results/ are checked by .ci/run itself."""
 
 from __future__ import annotations
 
@@ -10,12 +11,11 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from helpers import ROOT
+from helpers import ROOT, small_config
 
-RESULTS = ROOT / "results"
-pytestmark = pytest.mark.skipif(
-    not (RESULTS / "report" / "report.md").exists(), reason="no committed results"
-)
+from linterp.io.results import write_tune
+from linterp.report.table1 import make_report
+from linterp.tuning import tune
 
 
 def _check_module():
@@ -28,10 +28,22 @@ def _check_module():
 check = _check_module()
 
 
+@pytest.fixture(scope="module")
+def table1(tmp_path_factory):
+    """tune_li_{lsq,paper}_p{0,1,2}.parquet and report/ as `make table1` lays them out."""
+    d = tmp_path_factory.mktemp("table1")
+    cfg = small_config()
+    for p in (0, 1, 2):
+        for law in ("lsq", "paper"):
+            write_tune(tune(cfg, p, n=1000, seed=0, jobs=1, v_law=law), d)
+    make_report(d, d / "report", robust=False, log=lambda s: None)
+    return d
+
+
 @pytest.fixture
-def copy(tmp_path):
+def copy(table1, tmp_path):
     d = tmp_path / "results"
-    shutil.copytree(RESULTS, d, ignore=shutil.ignore_patterns("atrest"))
+    shutil.copytree(table1, d)
     return d
 
 
@@ -44,8 +56,8 @@ def _edit(path, column, fn):
     pq.write_table(t, path)
 
 
-def test_committed_results_pass(copy, capsys):
-    assert check.main(str(copy), against=str(RESULTS)) == 0
+def test_a_fresh_table1_passes(copy, table1, capsys):
+    assert check.main(str(copy), against=str(table1)) == 0
     assert "Table 1 check passed" in capsys.readouterr().out
 
 
@@ -85,9 +97,9 @@ def test_report_not_matching_files_fails(copy, capsys):
     _fails(copy, "report.md Table 1 does not give", capsys)
 
 
-def test_reproduction_against_committed(copy, capsys):
+def test_reproduction_against_committed(copy, table1, capsys):
     _edit(copy / "tune_li_lsq_p1.parquet", "cost", lambda c: c * (1 + 1e-5))
-    _fails(copy, "p=1: costs differ from the committed", capsys, against=str(RESULTS))
+    _fails(copy, "p=1: costs differ from the committed", capsys, against=str(table1))
 
 
 def test_missing_file_fails(copy, capsys):

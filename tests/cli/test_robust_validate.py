@@ -96,6 +96,15 @@ def test_report_section_reads_the_numbers_from_the_files(tmp_path):
     assert f"{best:.4g}" in text and len(tuning_rows(out)) == 2
     assert (tmp_path / "robust_validation.png").stat().st_size > 10_000
     assert robust_section(tmp_path / "absent") == ""
+    # `linterp report` adds the section from RESULTS/robust; --no-robust (make table1) not
+    write_tune(tune(small_config(), 0, n=4, seed=0, jobs=1), tmp_path)
+    for flag, present in (("--robust", True), ("--no-robust", False)):
+        rep = tmp_path / f"rep{flag}"
+        res = runner.invoke(app, ["report", "--results", str(tmp_path), "--out", str(rep),
+                                  "--no-paper-law", flag])  # fmt: skip
+        assert res.exit_code == 0, res.output
+        assert ("## Robust tuning" in (rep / "report.md").read_text()) is present
+        assert (rep / "robust_validation.png").exists() is present
 
 
 def test_experiment_gains_option(tmp_path):

@@ -200,17 +200,20 @@ def test_validation():
         L.LinearInterpolation([0.9], [[0.1]], TS, antiwindup="clamp")
 
 
-def test_config_passes_the_options():
+def test_config_passes_the_options(tmp_path):
+    # tmp_path holds no tuning files: the config's fallback gains, never results/
     cfg = load_config("configs/experiments.toml", ["controller.antiwindup=conditional"])
-    specs = resolve_specs(cfg, ["C1", "C3"], "results")
+    specs = resolve_specs(cfg, ["C1", "C3"], tmp_path)
     assert specs[1].options == {"antiwindup": "conditional", "limits": LIMITS}
     assert build_controller(specs[1], TS).antiwindup == "conditional"
     assert "anti-windup" in specs[1].describe() and "anti-windup" not in specs[0].describe()
-    plain = resolve_specs(load_config("configs/experiments.toml"), ["C3"], "results")
+    plain = resolve_specs(load_config("configs/experiments.toml"), ["C3"], tmp_path)
     assert plain[0].options == {}
     with pytest.raises(LinterpError, match="controller.clamp"):
         resolve_specs(
-            load_config("configs/experiments.toml", ["controller.antiwindup=clamp"]), ["C2"]
+            load_config("configs/experiments.toml", ["controller.antiwindup=clamp"]),
+            ["C2"],
+            tmp_path,
         )
     with pytest.raises(LinterpError, match="controller.antiwindup"):
         load_config("configs/experiments.toml", ["controller.antiwindup=backcalc"])

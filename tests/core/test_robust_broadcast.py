@@ -77,20 +77,18 @@ def test_theta_rows_validated():
         Pioneer(theta_rows=-np.ones((6, 2)))
 
 
-@pytest.mark.parametrize("controller_file", ["tune_li_lsq_p2.parquet", "tune_kanayama_p0.parquet"])
+@pytest.mark.parametrize("controller_file", ["tune_li_lsq_p2", "tune_kanayama_p0"])
 def test_committed_tuning_results_are_reproduced_bit_for_bit(controller_file):
-    """After the per-run edits (engine, Pioneer kernel, Kanayama), the committed Table 1
-    tuning files are reproduced exactly: the first rows, recomputed from their roots/gains."""
+    """After the per-run edits (engine, Pioneer kernel, Kanayama), the Table 1 tuning
+    files are reproduced exactly: their first 12 rows (tests/data), recomputed from their
+    roots/gains."""
 
     from linterp.core.families import FAMILIES
     from linterp.io.results import read_tune
     from linterp.scenario.config import config_from_dict
     from linterp.tuning import resolve_run, run_chunk
 
-    path = ROOT / "results" / controller_file
-    if not path.is_file():
-        pytest.skip("no committed results")
-    df, meta = read_tune(path)
+    df, meta = read_tune(ROOT / "tests" / "data" / f"{controller_file}_head12.parquet")
     cols = FAMILIES[meta["controller"]].draw_columns(meta["p"])
     draws = df[cols].to_numpy()[:12]
     cfg = config_from_dict(meta["config"])

@@ -20,16 +20,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from export_fixtures import CASES, case_id, make_table, needs_cc
+from helpers import TABLE1
 
 from linterp.export import export_controller
 from linterp.export.c import TOLERANCE
 from linterp.export.native import NativeController, compile_shared, run_golden_test
 from linterp.export.spec import load_spec
-from linterp.io.results import read_tune
+from linterp.io.results import read_tune, write_tune
 from linterp.scenario import Scenario
-
-ROOT = Path(__file__).resolve().parents[2]
-COMMITTED = ROOT / "results" / "tune_li_lsq_p2.parquet"
+from linterp.scenario.config import load_config
+from linterp.tuning import tune
 
 pytestmark = needs_cc
 
@@ -86,13 +86,14 @@ def test_closed_loop_float_within_a_millimetre(tables, case, tmp_path):
     assert np.abs(err["float"] - err["double"]).max() <= 1e-3
 
 
-def test_committed_table_p2(tmp_path):
-    """results/tune_li_lsq_p2.parquet: its best run, both builds, and the provenance comment."""
-    df, _ = read_tune(COMMITTED)
+def test_best_run_of_a_p2_table(tables, tmp_path):
+    """A tune_li_lsq_p2.parquet: its best run, both builds, and the provenance comment."""
+    table = tables[("li", 2, "lsq")]
+    df, _ = read_tune(table)
     best = int(df["sim"][df["cost"].idxmin()])
     for precision in ("double", "float"):
         d = tmp_path / precision
-        res = export_controller(COMMITTED, out_dir=d, precision=precision)
+        res = export_controller(table, out_dir=d, precision=precision)
         assert res.spec.sim == best
         assert res.golden.cost == pytest.approx(res.spec.cost, rel=1e-12)
         proc = run_golden_test(d, "linterp_li")
@@ -150,9 +151,12 @@ def test_antiwindup_exports_replay_their_golden(tmp_path, name):
 
 def test_paper_law_float_limit_is_detected_and_warned(tmp_path):
     """The documented limit: the literal paper law loses its digits in float (V divides
-    by sin α'). On the committed Table 1 run the float golden test fails, the double
-    one passes, and the export says so."""
-    table = ROOT / "results" / "tune_li_paper_p2.parquet"
+    by sin α'). On the best of 20 paper-law runs of the whole Table 1 scenario (the
+    first 20 draws of `make table1`'s) the float golden test fails, the double one
+    passes, and the export says so."""
+    cfg = load_config(TABLE1)
+    run = tune(cfg, 2, n=20, seed=0, jobs=1, v_law="paper", backend="sequential")
+    table = write_tune(run, tmp_path / "table")
     for precision, code in (("double", 0), ("float", 1)):
         res = export_controller(table, out_dir=tmp_path / precision, precision=precision)
         proc = run_golden_test(tmp_path / precision, "linterp_li")

@@ -24,9 +24,16 @@ def report(
             "'linterp tune --v-law paper', same config, seed and n as the stable files)."
         ),
     ] = True,
+    robust: Annotated[
+        bool,
+        typer.Option(
+            help="Add the 'Robust tuning' section from RESULTS/robust when it holds robust "
+            "tuning or validation files (make robust); --no-robust: Table 1 files only."
+        ),
+    ] = True,
 ):
     """Table 1 and Fig. 2 of the paper from the tuning results: report.md, report.html, PNGs."""
     from ..report.table1 import make_report
 
-    rep = make_report(results, out, paper_law=paper_law, log=typer.echo)
+    rep = make_report(results, out, paper_law=paper_law, robust=robust, log=typer.echo)
     typer.echo(f"wrote {rep}")

@@ -349,12 +349,15 @@ def make_report(
     out: str | Path,
     *,
     paper_law: bool = True,
+    robust: bool = True,
     log: Callable[[str], None] = print,
 ) -> Path:
     """Read ``tune_li_lsq_p*.parquet`` from ``results``, write ``report.md`` and figures
     into ``out``.
 
     With ``paper_law`` the ``tune_li_paper_p*.parquet`` files of the same p must be there.
+    With ``robust`` the "Robust tuning" section is added when ``results/robust`` holds its
+    files; without, the report depends on the Table 1 files alone (``make table1``).
     Every input is read before ``out`` is created: a bad file leaves no empty directory.
     """
     results = Path(results)
@@ -386,7 +389,8 @@ def make_report(
     figures = _figures(out, frames, metas, paper_frames)
     text = render(frames, metas, paper_frames, figures, sources)
     text += convergence_section(results, out, metas[min(metas)]["v_law"], sorted(files))
-    text += robust_section(results / "robust", out)
+    if robust:
+        text += robust_section(results / "robust", out)
     target = out / "report.md"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
