@@ -34,3 +34,41 @@ def test_python_api_lists_every_public_name():
     )
     listed = set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)`", section))
     assert listed == set(L.__all__)
+
+
+def _tracked() -> set[str]:
+    """The files git tracks (and their directories), relative to the repository root."""
+    import shutil
+    import subprocess
+
+    import pytest
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    out = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True)
+    files = set(out.stdout.splitlines())
+    dirs = {str(p) for f in files for p in __import__("pathlib").PurePosixPath(f).parents}
+    return files | dirs
+
+
+# [text](target) and ![alt](target); the target ends at whitespace or ")"
+_LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)")
+
+
+def test_every_relative_link_of_the_docs_points_at_a_tracked_file():
+    """A link to a file that is not tracked (a raw output that a make target writes, a
+    moved benchmark file) is dead on a fresh clone and on the repository's web page."""
+    import posixpath
+
+    tracked = _tracked()
+    dead = []
+    for doc in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        base = posixpath.dirname(doc.relative_to(ROOT).as_posix())
+        for target in _LINK.findall(doc.read_text(encoding="utf-8")):
+            path = target.split("#", 1)[0]
+            if not path or re.match(r"^[a-z][a-z0-9+.-]*:", path):  # anchors, URLs
+                continue
+            rel = posixpath.normpath(posixpath.join(base, path))
+            if rel not in tracked:
+                dead.append(f"{doc.name}: {target}")
+    assert not dead, dead
