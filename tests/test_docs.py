@@ -12,7 +12,16 @@ def _blocks(text):
     return re.findall(r"```python\n(.*?)```", text, flags=re.S)
 
 
-def test_python_api_examples_run():
+def test_python_api_examples_run(tmp_path, monkeypatch):
+    """In a fresh directory: the examples that read a tuning table read a small one made
+    here at the path the page names (the tests never read results/)."""
+    from helpers import small_config
+
+    from linterp.io.results import write_tune
+    from linterp.tuning import tune
+
+    monkeypatch.chdir(tmp_path)
+    write_tune(tune(small_config(), 2, n=6, seed=0, jobs=1), tmp_path / "results")
     blocks = _blocks((ROOT / "docs" / "python-api.md").read_text())
     assert len(blocks) >= 3
     for code in blocks:
