@@ -3,7 +3,8 @@ counts and a Cortex-M4 cross-compile of the float build.
 
     PYTHONPATH=src python scripts/export_measure.py [--runs 5] [--out export_measure.json]
 
-Exports the committed results/tune_li_lsq_p2.parquet (and the VFO / Kanayama tables) to a
+Exports the committed results/tune_li_lsq_p2.parquet (and the VFO / Kanayama tables of
+`make baselines`) to a
 temporary directory, builds each with the Makefile's flags, runs bench.c ``--runs``
 times (each run is itself the median of 9 timings of ~2e6 calls) and reports the
 median over runs. The arm-none-eabi-gcc part is skipped when that compiler is absent.
