@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import json
+from importlib.metadata import version
 
 import numpy as np
 import pytest
-from helpers import ROOT
+from helpers import ROOT, small_config
 from typer.testing import CliRunner
 
 from linterp.cli import app
 from linterp.errors import LinterpError
-from linterp.io.results import read_tune
+from linterp.io.results import read_tune, write_tune
 from linterp.scenario.sets import SETS_DIR
+from linterp.tuning import tune
 
 runner = CliRunner()
 
@@ -41,6 +43,9 @@ def test_cli_robust_and_validate(tmp_path):
     assert res.exit_code == 0, res.output
     s = json.loads((tmp_path / "validate_tune_tiny_li_p1_candidates.json").read_text())
     assert s["n_scenarios"] == 5 and s["stream"] == 1 and s["row"].startswith("best by mean")
+    # the libraries that computed them: numpy (the runs), scipy (the Clopper-Pearson bound)
+    assert set(meta["versions"]) == {"numpy"} and meta["versions"]["numpy"] == np.__version__
+    assert s["versions"] == {"numpy": np.__version__, "scipy": version("scipy")}
 
 
 @pytest.mark.parametrize(
@@ -91,6 +96,15 @@ def test_report_section_reads_the_numbers_from_the_files(tmp_path):
     assert f"{best:.4g}" in text and len(tuning_rows(out)) == 2
     assert (tmp_path / "robust_validation.png").stat().st_size > 10_000
     assert robust_section(tmp_path / "absent") == ""
+    # `linterp report` adds the section from RESULTS/robust; --no-robust (make table1) not
+    write_tune(tune(small_config(), 0, n=4, seed=0, jobs=1), tmp_path)
+    for flag, present in (("--robust", True), ("--no-robust", False)):
+        rep = tmp_path / f"rep{flag}"
+        res = runner.invoke(app, ["report", "--results", str(tmp_path), "--out", str(rep),
+                                  "--no-paper-law", flag])  # fmt: skip
+        assert res.exit_code == 0, res.output
+        assert ("## Robust tuning" in (rep / "report.md").read_text()) is present
+        assert (rep / "robust_validation.png").exists() is present
 
 
 def test_experiment_gains_option(tmp_path):
@@ -152,7 +166,7 @@ def test_cli_bad_input_is_one_line_and_creates_nothing(tmp_path, command, extra,
         args = [
             "validate",
             "--gains",
-            str(ROOT / "results/tune_li_lsq_p1.parquet"),
+            str(write_tune(tune(small_config(), 1, n=6, seed=0, jobs=1), tmp_path / "gains")),
             "--scenario-set",
             "offset",
         ]

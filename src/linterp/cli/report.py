@@ -24,9 +24,16 @@ def report(
             "'linterp tune --v-law paper', same config, seed and n as the stable files)."
         ),
     ] = True,
+    robust: Annotated[
+        bool,
+        typer.Option(
+            help="Add the 'Robust tuning' section from RESULTS/robust when it holds robust "
+            "tuning or validation files (make robust); --no-robust: Table 1 files only."
+        ),
+    ] = True,
 ):
     """Table 1 and Fig. 2 of the paper from the tuning results: report.md, report.html, PNGs."""
     from ..report.api import report as run
 
-    rep = run(results=results, out=out, paper_law=paper_law, log=typer.echo)
+    rep = run(results=results, out=out, paper_law=paper_law, robust=robust, log=typer.echo)
     typer.echo(f"wrote {rep}")

@@ -40,6 +40,9 @@ def simulate(
     sim: Annotated[
         int | None, typer.Option(min=0, help="With --gains: this run of the table, not the best.")
     ] = None,
+    best: Annotated[
+        bool, typer.Option("--best", help="With --gains: its minimum-cost run (the default).")
+    ] = False,
     controller: _Controller = None,
     config: ConfigOpt = DEFAULT_CONFIG,
     out: Annotated[Path | None, typer.Option(help="Per-step table (.parquet or .csv).")] = None,
@@ -50,9 +53,14 @@ def simulate(
     sets: SetOpt = None,
 ):
     """One closed-loop run: the LI controller with given roots, or any family's gains from
-    a tuning table (--gains, its best run or --sim N)."""
+    a tuning table (--gains, its best run, --best, or --sim N)."""
     from ..api import simulate as run
+    from ..errors import LinterpError
 
+    if sim is not None and best:
+        raise LinterpError("give either --sim N or --best, not both")
+    if best and gains is None:
+        raise LinterpError("--best needs --gains FILE")
     _check_plot(plot)
     done = run(p=p, roots=roots, gains=gains, sim=sim, controller=value(controller),
                v_law=value(v_law), config=config, sets=sets or (), out=out)  # fmt: skip

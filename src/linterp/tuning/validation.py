@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import ensure_writable_dir
+from .._version import library_versions
 from ..errors import LinterpError
 from ..io.names import check_label
 from ..io.results import family_of, read_tune
@@ -106,5 +107,6 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
+        versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     return summary, table
