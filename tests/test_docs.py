@@ -28,6 +28,12 @@ def test_python_api_examples_run(tmp_path, monkeypatch):
         exec(compile(code, "docs/python-api.md", "exec"), {"__name__": "__doc_example__"})
 
 
+def test_compiled_loop_example_runs():
+    blocks = _blocks((ROOT / "docs" / "compiled-loop.md").read_text())
+    assert len(blocks) == 1
+    exec(compile(blocks[0], "docs/compiled-loop.md", "exec"), {"__name__": "__doc_example__"})
+
+
 def test_readme_quickstart_runs():
     blocks = _blocks((ROOT / "README.md").read_text())
     assert len(blocks) == 1
