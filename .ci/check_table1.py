@@ -25,10 +25,11 @@ from linterp.errors import LinterpError
 from linterp.report.table1 import fmt
 from linterp.io.results import read_tune
 
-# Reproduction tolerance against the committed costs: the closed loop is stable and
-# contracting, so ulp-level differences between CPUs/libm stay ulp-level (observed:
-# bit-identical on one machine); 1e-6 still catches any change of the numerics.
-REPRO_RTOL = 1e-6
+# Reproduction tolerance against the committed costs of the stable law: its closed loop
+# contracts, so one-ulp differences between libm/compilers stay within 1e-12 relative
+# (docs/compiled-loop.md: the compiled loop against the numpy reference, at most 8e-13);
+# on one machine the compiled loop reproduces them bit for bit.
+REPRO_RTOL = 1e-12
 
 
 def expected_gains(r: np.ndarray, Ts: float) -> dict[str, np.ndarray]:
@@ -136,6 +137,7 @@ def main(directory: str, against: str | None = None) -> int:
                 )
             else:
                 print(f"p={p}: reproduces the committed costs (rtol {REPRO_RTOL:g})")
+        paper_against(d, Path(against), failures)
     for fig in ("fig2.png", "fig2_paper_law.png"):
         f = d / "report" / fig
         if not f.exists() or f.stat().st_size == 0:
@@ -145,6 +147,24 @@ def main(directory: str, against: str | None = None) -> int:
     if not failures:
         print(f"Table 1 check passed: min C p0 {mins[0]:.4g} > p1 {mins[1]:.4g} > p2 {mins[2]:.4g}")
     return 1 if failures else 0
+
+
+def paper_against(d: Path, against: Path, failures: list) -> None:
+    """The literal paper law against the committed tables: the same status and divergence
+    step for every run. Its costs are not compared: eq. (10) divides by sin(alpha') and
+    amplifies one-ulp differences of atan2 (docs/compiled-loop.md)."""
+    for p in (0, 1, 2):
+        try:
+            ref, _ = read_tune(against / f"tune_li_paper_p{p}.parquet")
+            got, _ = read_tune(d / f"tune_li_paper_p{p}.parquet")
+        except LinterpError as exc:
+            failures.append(f"--against: {exc}")
+            continue
+        same = len(ref) == len(got) and (ref["status"] == got["status"]).all()
+        if not (same and (ref["diverged_at"] == got["diverged_at"]).all()):
+            failures.append(f"p={p}: paper-law statuses differ from the committed table")
+        else:
+            print(f"p={p}: paper law reproduces every status and divergence step")
 
 
 if __name__ == "__main__":
