@@ -2,7 +2,18 @@
 # scikit-build-core. The C sources are also package data: `linterp export --lang c` copies
 # the very controller files this builds.
 cmake_minimum_required(VERSION 3.15...3.31)
-project(linterp_native LANGUAGES C)
+project(linterp_native LANGUAGES NONE)
+
+# Without a C compiler the package installs without the extension and linterp runs its
+# numpy engine, saying so in one line (linterp.native.notice_fallback).
+include(CheckLanguage)
+check_language(C)
+if(NOT CMAKE_C_COMPILER)
+  message(WARNING "linterp: no C compiler found; the compiled closed loop is not built "
+                  "and linterp will run its numpy engine")
+  return()
+endif()
+enable_language(C)
 
 find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(Threads REQUIRED)
