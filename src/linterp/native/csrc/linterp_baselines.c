@@ -22,6 +22,11 @@ void vfo_step(const vfo_params *c, lt_real *theta_a, lt_real x, lt_real y, lt_re
     *theta_a = ta;
 }
 
+lt_real kanayama_theta_r0(lt_real theta0, lt_real dx_ref0, lt_real dy_ref0)
+{
+    return LT_HYPOT(dx_ref0, dy_ref0) > KANAYAMA_SPEED_MIN ? LT_ATAN2(dy_ref0, dx_ref0) : theta0;
+}
+
 void kanayama_step(const kanayama_params *c, lt_real *theta_r, lt_real x, lt_real y,
                    lt_real th, const lt_ref_sample *r, lt_real *V, lt_real *W)
 {

@@ -20,6 +20,10 @@ typedef struct { lt_real x, y, dx, dy, ddx, ddy; } lt_ref_sample;
 void vfo_step(const vfo_params *c, lt_real *theta_a, lt_real x, lt_real y, lt_real theta,
               const lt_ref_sample *r, lt_real *V, lt_real *W);
 
+/* Kanayama's theta_r,0: the reference's direction at t = 0, or the robot's heading theta0
+ * when the reference starts at rest (Kanayama.initial_state). */
+lt_real kanayama_theta_r0(lt_real theta0, lt_real dx_ref0, lt_real dy_ref0);
+
 /* Kanayama: theta_r is its memory (the last defined reference heading). */
 void kanayama_step(const kanayama_params *c, lt_real *theta_r, lt_real x, lt_real y,
                    lt_real theta, const lt_ref_sample *r, lt_real *V, lt_real *W);

@@ -43,6 +43,11 @@ void li_init(li_state *s, lt_real theta_ref0)
     s->has_feasible = 0;
 }
 
+lt_real li_theta_ref0_tangent(lt_real theta0, lt_real dx_ref0, lt_real dy_ref0)
+{
+    return theta0 + lt_wrap(LT_ATAN2(dy_ref0, dx_ref0) - theta0);
+}
+
 /* (V, W, theta_ref,n+1) toward the target (steps 3-6, eqs. 9, 10, 12); a held member
  * keeps theta_ref,n (the `hold` rule of LinearInterpolation) */
 static void li_command(const li_params *c, lt_real x, lt_real y, lt_real th,
@@ -111,7 +116,16 @@ void li_step(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real th,
              lt_real *V, lt_real *W)
 {
     lt_real e[3] = {x_ref - x, y_ref - y, s->theta_ref - th}; /* step 1 */
-    lt_real nxt[3] = {x_ref_next, y_ref_next, LT_C(0.0)};
+#ifdef LINTERP_FLOAT
+    /* float: the target relative to the robot, x_ref,n+1 - x first. The difference of
+     * two nearby floats is exact (Sterbenz), so a robot 12 m from the origin keeps its
+     * digits; the double order below would cost ~1e-6 m of offset per step in float. */
+    lt_real nxt[3] = {x_ref_next - x, y_ref_next - y, LT_C(0.0)};
+    lt_real px = LT_C(0.0), py = LT_C(0.0);
+#else
+    lt_real nxt[3] = {x_ref_next, y_ref_next, LT_C(0.0)}; /* the numpy reference's order */
+    lt_real px = x, py = y;
+#endif
     lt_real step = LT_HYPOT(x_ref_next - x_ref, y_ref_next - y_ref);
     int held = step < c->hold_delta && LT_HYPOT(e[0], e[1]) < c->hold_delta;
     lt_real Uold[LI_PMAX][3], base[3], target[3], theta_next;
@@ -127,13 +141,13 @@ void li_step(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real th,
         if (c->antiwindup == LI_AW_CLAMP) corr = lt_clip(corr, -c->clamp, c->clamp);
         target[q] = base[q] + corr; /* eqs. (21), (23); p = 0 adds +0.0 */
     }
-    li_command(c, x, y, th, target, held, s->theta_ref, V, W, &theta_next);
+    li_command(c, px, py, th, target, held, s->theta_ref, V, W, &theta_next);
     if (c->antiwindup == LI_AW_CONDITIONAL && c->p > 0 && li_saturated(c, *V, *W, e[0], e[1])) {
         for (int q = 0; q < 3; q++) { /* the command of the previous integrators */
             target[q] = base[q] + li_correction(c, Uold, q);
             for (int j = 0; j < c->p; j++) s->U[j][q] = Uold[j][q];
         }
-        li_command(c, x, y, th, target, held, s->theta_ref, V, W, &theta_next);
+        li_command(c, px, py, th, target, held, s->theta_ref, V, W, &theta_next);
     }
     s->theta_ref = theta_next;
     if (c->antiwindup == LI_AW_BACKCALC && c->p > 0) li_back_calculate(c, s, *V, *W, th);

@@ -45,6 +45,11 @@ typedef struct {
 /* Reset at n = 0 with theta_ref,0 (the robot's heading, or the reference's tangent). */
 void li_init(li_state *s, lt_real theta_ref0);
 
+/* theta_ref,0 = the reference's tangent at t = 0, atan2(dy_ref0, dx_ref0), unwrapped next
+ * to the robot's heading theta0 (theta_ref0 = "tangent" of LinearInterpolation; with the
+ * default "state", theta_ref,0 is theta0 itself). */
+lt_real li_theta_ref0_tangent(lt_real theta0, lt_real dx_ref0, lt_real dy_ref0);
+
 /* Command (V_n, W_n) for sample n from the measured pose (x, y, theta; theta continuous,
  * not wrapped) and the reference position at n and n + 1; updates the state. */
 void li_step(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real theta,
