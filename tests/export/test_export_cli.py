@@ -47,8 +47,9 @@ def test_export_antiwindup_options_reach_the_code(table, tmp_path):
     res = run("export", "--from", table, "--out", tmp_path, "--antiwindup", "conditional",
               "--limits", "0.75,1.745", "--gate", "0.2", "--saturate-output")  # fmt: skip
     assert res.exit_code == 0, res.output
-    code = (tmp_path / "linterp_li.c").read_text()
-    assert "LI_V_MAX = 0.75" in code and "LI_GATE = 0.2" in code and "saturate_output" in code
+    code = (tmp_path / "linterp_params.h").read_text()
+    assert ".V_max = LT_C(0.75)" in code and ".gate = LT_C(0.2)" in code
+    assert ".saturate_output = 1" in code and ".antiwindup = LI_AW_CONDITIONAL" in code
     assert "anti-windup conditional" in res.stdout
 
 

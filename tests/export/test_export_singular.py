@@ -33,10 +33,11 @@ GAINS = {
 }
 
 
-def make_spec(kind, p=0, v_law="lsq", options=None, theta_ref0="state"):
+def make_spec(kind, p=0, v_law="lsq", options=None, theta_ref0="state", hold_delta=0.0):
     return ExportSpec(
         kind=kind, source="test", sim=0, cost=0.0, gains=GAINS[kind][p], draws={}, Ts=TS,
         config={}, version="test", v_law=v_law, theta_ref0=theta_ref0, options=options or {},
+        hold_delta=hold_delta,
     )  # fmt: skip
 
 
@@ -45,14 +46,18 @@ def build(tmp_path_factory):
     """(spec, Python controller, C controller) per configuration, compiled once."""
     cache = {}
 
-    def get(kind, p=0, v_law="lsq", options=None, precision="double", theta_ref0="state"):
-        key = (kind, p, v_law, repr(options), precision, theta_ref0)
+    def get(kind, p=0, v_law="lsq", options=None, precision="double", theta_ref0="state",
+            hold_delta=0.0):  # fmt: skip
+        key = (kind, p, v_law, repr(options), precision, theta_ref0, hold_delta)
         if key not in cache:
-            spec = make_spec(kind, p, v_law, options, theta_ref0)
+            spec = make_spec(kind, p, v_law, options, theta_ref0, hold_delta)
             d = tmp_path_factory.mktemp("c")
-            for name, text in generate_c(spec, precision, "test").items():
-                (d / name).write_text(text)
-            native = NativeController(compile_shared(d, spec.stem), spec, precision)
+            for name, content in generate_c(spec, precision, "test").items():
+                path = d / name
+                path.write_bytes(content) if isinstance(content, bytes) else path.write_text(
+                    content
+                )
+            native = NativeController(compile_shared(d, spec, precision), spec, precision)
             cache[key] = (spec, spec.controller(), native)
         return cache[key]
 
@@ -71,19 +76,8 @@ def both_steps(python, native, state, pose, ref):
     V, W, new = python.step(state, pose, ref, 0)
     Vc, Wc, new_c = native.step(native.state_from(state), pose, ref, 0)
     flat = np.concatenate([np.ravel(a) for a in new])
-    flat_c = np.array([v for _, v in _fields(new_c)])
+    flat_c = native.memory(new_c)
     return (float(V[0]), float(W[0]), flat), (float(Vc[0]), float(Wc[0]), flat_c)
-
-
-def _fields(s):
-    for name, _ in s._fields_:
-        v = getattr(s, name)
-        if isinstance(v, float):
-            yield name, v
-        else:
-            for row in v:
-                for x in row:
-                    yield name, x
 
 
 def assert_same(a, b, rtol=1e-12, atol=1e-15):
@@ -156,7 +150,7 @@ def test_kanayama_reference_at_rest(build):
     assert py[2][0] == 0.4 and py[1] == 0.0  # θ_r kept, ω_r = 0 and v_r = 0
     assert_same(py, c)
     s = native.initial_state(np.array([[0.0], [0.0], [0.25]]), ref)
-    assert s.theta_r == 0.25  # at rest at t = 0: the robot's heading
+    assert s.value == 0.25  # at rest at t = 0: the robot's heading
 
 
 def test_li_tangent_initial_state(build):
@@ -166,6 +160,30 @@ def test_li_tangent_initial_state(build):
     py = python.initial_state(pose, ref)
     c = native.initial_state(pose, ref)
     assert c.theta_ref == pytest.approx(float(py.theta_ref[0]), rel=1e-15)
+
+
+def test_li_stand_still_hold_matches_python(build):
+    """A reference that stops, with the robot on it: the tuned controller holds θ_ref and
+    its integrators (LinearInterpolation's ``hold``), and so does the exported step."""
+    from linterp.core.controllers import HOLD
+
+    arr = np.array
+    z = np.zeros(3)
+    ref = Reference(TS, arr([0.0, 0.02, 0.02]), arr([0.0, 0.0, 0.0]), z, z, z, z)
+    delta = HOLD * ref.step_scale  # 1 mm: the reference's largest step is 2 cm
+    _, python, native = build("li", 2, "lsq", hold_delta=delta)
+    state = li_state(0.3, 2, [1e-4, -2e-4, 0.01, 3e-4, 1e-4, -0.02])
+    pose = np.array([[0.0202], [0.0003], [0.1]])  # 0.36 mm from the stopped reference
+    V, W, new = python.step(state, pose, ref, 1)
+    assert new.theta_ref[0] == 0.3 and np.array_equal(new.U, state.U)  # held
+    Vc, Wc, new_c = native.step(native.state_from(state), pose, ref, 1)
+    flat = np.concatenate([np.ravel(a) for a in new])
+    assert_same(
+        (float(V[0]), float(W[0]), flat), (float(Vc[0]), float(Wc[0]), native.memory(new_c))
+    )
+    _, _, unheld = build("li", 2, "lsq")  # hold_delta = 0: eq. (9), not the hold
+    Vu, Wu, _ = unheld.step(unheld.state_from(state), pose, ref, 1)
+    assert (float(Vu[0]), float(Wu[0])) != (float(Vc[0]), float(Wc[0]))
 
 
 finite = st.floats(-5.0, 5.0, allow_nan=False)

@@ -108,7 +108,7 @@ def export(
     if check:
         from linterp.export.native import run_golden_test
 
-        proc = run_golden_test(out, res.spec.stem)
+        proc = run_golden_test(out, res.spec, res.precision)
         typer.echo(proc.stdout.rstrip())
         if proc.returncode != 0:
             raise typer.Exit(code=1)

@@ -2,10 +2,12 @@
 
 :func:`export_controller` takes one row of a tuning table (``linterp tune``) and writes
 
-* ``lang="c"``: ``linterp_li.{h,c}`` (or ``linterp_vfo``/``linterp_kanayama`` for the
-  baselines' tables) — C99, no heap, no globals, ``<math.h>`` only — plus ``golden.csv``
-  (linterp's Python closed loop on the table's scenario), ``test_golden.c`` (replays it
-  through the C step), ``bench.c``, a ``Makefile`` and a ``README.md``;
+* ``lang="c"``: the controller that linterp's compiled closed loop runs, copied byte for
+  byte — ``lt_real.h`` and ``linterp_li.{h,c}`` (``linterp_baselines.{h,c}`` for the VFO
+  and Kanayama tables): C99, no heap, no globals, ``<math.h>`` only — and the tuned row
+  as ``linterp_params.h``, plus ``golden.csv`` (linterp's Python closed loop on the
+  table's scenario), ``test_golden.c`` (replays it through the C step), ``bench.c``, a
+  ``Makefile`` (float: ``-DLINTERP_FLOAT``) and a ``README.md``;
 * ``lang="json"|"toml"|"yaml"``: the gains and settings alone (YAML as a ROS 2
   parameter file).
 
@@ -59,12 +61,16 @@ def _umask() -> int:
     return mask
 
 
-def write_atomic(target: Path, text: str, mode: int) -> Path:
-    """Write text to target through a temporary file renamed over it (permissions ``mode``)."""
+def write_atomic(target: Path, content: str | bytes, mode: int) -> Path:
+    """Write text (UTF-8) or bytes (unchanged) to target through a temporary file renamed
+    over it (permissions ``mode``)."""
     from linterp._files import atomic_path
 
     with atomic_path(target) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        if isinstance(content, bytes):
+            tmp.write_bytes(content)
+        else:
+            tmp.write_text(content, encoding="utf-8")
         os.chmod(tmp, mode)  # mkstemp makes 0600; a normal file gets 0666 & ~umask
     return target
 
@@ -77,7 +83,7 @@ def _check(lang: str, precision: str) -> None:
 
 
 def render(spec, lang: str, precision: str = "double", node_name: str | None = None):
-    """({file name: text}, golden or None) of an export, without writing anything."""
+    """({file name: text or bytes}, golden or None) of an export, without writing anything."""
     from linterp import __version__
     from linterp.export import params as P
 
@@ -96,8 +102,7 @@ def render(spec, lang: str, precision: str = "double", node_name: str | None = N
     golden = golden_trace(spec)
     files = generate_c(spec, precision, __version__)
     files["golden.csv"] = golden.to_csv()
-    source = files[f"{spec.stem}.c"]
-    files["README.md"] = readme(spec, precision, __version__, golden, TOLERANCE, source)
+    files["README.md"] = readme(spec, precision, __version__, golden, TOLERANCE)
     return files, golden
 
 

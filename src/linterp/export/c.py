@@ -1,63 +1,75 @@
-"""Generate the C99 files of an exported controller (double or float build).
+"""The C99 files of an exported controller: the closed loop's own sources, and its tuned row.
 
-The controller's code (c_li, c_baselines) is written once, for double. The float build
-is the same text with every floating literal given an ``f`` suffix and every <math.h>
-call replaced by its ``f`` variant (``sinf``, ``atan2f`` …), applied outside comments
-only; the LI float build also forms the target offset in the accurate order (c_li.OFFSET).
+The controller is not generated. :func:`generate_c` copies, byte for byte, the C sources
+that linterp's compiled closed loop runs (``linterp.native.source_dir()``):
+``lt_real.h`` with ``linterp_li.{h,c}`` for a linear-interpolation table, or with
+``linterp_baselines.{h,c}`` for VFO and Kanayama. So the step a robot runs is the code
+that produced the tables. What is specific to the exported row is generated, in
+``linterp_params.h``: the tuned parameters as one ``static const`` structure, the
+sampling period and the initial heading rule. The precision is a compile flag
+(``-DLINTERP_FLOAT``, see :func:`build_flags`), not a second text of the code.
 """
 
 from __future__ import annotations
 
-import re
-
-import numpy as np
-
-from linterp.export.c_baselines import baseline_header, baseline_source
 from linterp.export.c_harness import bench_c, makefile, test_golden_c
-from linterp.export.c_li import li_header, li_source
 
-__all__ = ["PRECISIONS", "TOLERANCE", "generate_c", "to_float", "literal"]
+__all__ = [
+    "PRECISIONS",
+    "TOLERANCE",
+    "COPIED",
+    "PARAMS_HEADER",
+    "build_flags",
+    "copied_sources",
+    "generate_c",
+    "literal",
+]
 
 PRECISIONS = ("double", "float")
 # bound of max|ΔV|/max|V| and max|ΔW|/max|W| in test_golden
 TOLERANCE = {"double": 1e-12, "float": 1e-4}
-MATH = ("sin", "cos", "atan2", "sqrt", "rint", "fabs")
+# the files of linterp.native.source_dir() an export copies, per family (.c last)
+COPIED = {
+    "li": ("lt_real.h", "linterp_li.h", "linterp_li.c"),
+    "vfo": ("lt_real.h", "linterp_baselines.h", "linterp_baselines.c"),
+    "kanayama": ("lt_real.h", "linterp_baselines.h", "linterp_baselines.c"),
+}
+PARAMS_HEADER = "linterp_params.h"
+_LAW = {"paper": "LI_LAW_PAPER", "arc": "LI_LAW_ARC", "lsq": "LI_LAW_LSQ"}
+_AW = {"none": "LI_AW_NONE", "conditional": "LI_AW_CONDITIONAL", "clamp": "LI_AW_CLAMP"}
 
-_COMMENT = re.compile(r"/\*.*?\*/", re.S)
-_FLOAT_LIT = re.compile(r"(?<![\w.])((?:\d+\.\d*|\.\d+)(?:[eE][-+]?\d+)?|\d+[eE][-+]?\d+)(?![\w.])")
-_MATH_CALL = re.compile(r"\b(" + "|".join(MATH) + r")\(")
 
-
-def literal(value: float, precision: str) -> str:
-    """The shortest decimal that the C compiler reads back as exactly this double (or
-    this value rounded to float, for the float build; the ``f`` comes from to_float)."""
+def literal(value: float) -> str:
+    """The value as a C constant of the build's type: ``LT_C(d)`` with the shortest decimal
+    that reads back as exactly this double (the float build then rounds that double to
+    float, as ``np.float32`` does)."""
     v = float(value)
-    if not np.isfinite(v):
+    if v != v or v in (float("inf"), float("-inf")):
         raise ValueError(f"cannot write the non-finite constant {v!r} as C")
-    # numpy's str of a float32 is its shortest round-trip decimal
-    text = repr(v) if precision == "double" else str(np.float32(v))
+    text = repr(v)
     if "." not in text and "e" not in text:
         text += ".0"
-    return text
+    return f"LT_C({text})"
 
 
-def to_float(code: str) -> str:
-    """The float form of double C code: ``f`` literals and ``f`` math calls, outside comments."""
-    out, last = [], 0
-    for m in _COMMENT.finditer(code):
-        out.append(_float_code(code[last : m.start()]))
-        out.append(m.group(0))
-        last = m.end()
-    out.append(_float_code(code[last:]))
-    return "".join(out)
+def build_flags(spec, precision: str) -> tuple[str, ...]:
+    """Preprocessor flags of a build: float arithmetic, and an LI state of p integrators
+    (LI_PMAX, at least 1: C has no empty arrays). Every file of a build needs the same."""
+    flags = ["-DLINTERP_FLOAT"] if precision == "float" else []
+    if spec.kind == "li":
+        flags.append(f"-DLI_PMAX={max(spec.p, 1)}")
+    return tuple(flags)
 
 
-def _float_code(text: str) -> str:
-    text = _FLOAT_LIT.sub(lambda m: m.group(1) + "f", text)
-    return _MATH_CALL.sub(lambda m: m.group(1) + "f(", text)
+def copied_sources(kind: str) -> dict[str, bytes]:
+    """{file name: bytes} of the closed loop's sources an export of ``kind`` ships."""
+    from linterp.native import source_dir
+
+    d = source_dir()
+    return {name: (d / name).read_bytes() for name in COPIED[kind]}
 
 
-def header_comment(spec, filename: str, precision: str, version: str) -> str:
+def header_comment(spec, precision: str, version: str) -> str:
     """Provenance: source table, sim, roots/draws, gains, settings, linterp versions."""
     from linterp.export.params import describe_settings
 
@@ -67,42 +79,102 @@ def header_comment(spec, filename: str, precision: str, version: str) -> str:
     draws = ", ".join(f"{k} = {v!r}" for k, v in spec.draws.items())
     gains = ", ".join(f"{k} = {v!r}" for k, v in spec.gains.items())
     label = "Roots" if spec.kind == "li" else "Draws"
+    code = ", ".join(COPIED[spec.kind])
     lines = [
-        f"{filename}: {what}, {precision} build.",
+        f"{PARAMS_HEADER}: the tuned parameters of a {what}.",
         f"Generated by linterp {version} (linterp export) -- do not edit, regenerate.",
         f"Source: {spec.source}, sim {spec.sim} (cost C = {spec.cost!r}), written by "
         f"linterp {spec.version}.",
         f"{label}: {draws}." if draws else "",
         f"Gains: {gains}.",
         f"Settings: {describe_settings(spec)}.",
-        "C99; no heap, no globals (constants only), depends on <math.h> alone.",
+        f"The controller is {code}, copied unchanged from linterp {version}.",
+        f"Build: {' '.join(build_flags(spec, precision)) or '(no flags)'} ({precision}).",
     ]
     body = "\n".join(f" * {line}".rstrip() for line in lines if line)
     return f"/*\n{body}\n */\n"
 
 
-def generate_c(spec, precision: str, version: str) -> dict[str, str]:
-    """{file name: text} of the controller, its test and benchmark, and the Makefile."""
-    real = precision
+def _li_params(spec) -> list[str]:
+    """The designated initialisers of the tuned li_params (eqs. 11, 21, 23 and settings)."""
+    opts = spec.options
+    mode = opts.get("antiwindup", "none") if spec.p else "none"
+    lines = [f".Ts = {literal(spec.Ts)}", f".k = {literal(spec.gains['k'])}"]
+    if spec.p:
+        K = ", ".join(literal(spec.gains[f"K{j + 1}"]) for j in range(spec.p))
+        lines.append(f".K = {{{K}}}")
+    lines += [f".p = {spec.p}", f".v_law = {_LAW[spec.v_law]}", f".antiwindup = {_AW[mode]}"]
+    lines.append(f".saturate_output = {int(bool(opts.get('saturate_output')))}")
+    if "limits" in opts:
+        vmax, wmax = (float(v) for v in opts["limits"])
+        lines += [f".V_max = {literal(vmax)}", f".W_max = {literal(wmax)}"]
+    for key in ("clamp", "gate"):
+        if key in opts:
+            lines.append(f".{key} = {literal(float(opts[key]))}")
+    lines.append(f".hold_delta = {literal(spec.hold_delta)}")
+    return lines
 
-    def fmt(v):
-        return literal(v, precision)
 
-    h_name, c_name = f"{spec.stem}.h", f"{spec.stem}.c"
-    hc = header_comment(spec, h_name, precision, version)
-    cc = header_comment(spec, c_name, precision, version)
+THETA_REF0 = {
+    "state": """\
+/* theta_ref,0 for li_init at n = 0, from the robot's heading theta0 and the reference
+ * velocity at t = 0 (theta_ref0 = "state": the heading itself) */
+static inline lt_real linterp_theta_ref0(lt_real theta0, lt_real dx_ref0, lt_real dy_ref0)
+{
+    (void)dx_ref0;
+    (void)dy_ref0;
+    return theta0;
+}
+""",
+    "tangent": """\
+/* theta_ref,0 for li_init at n = 0, from the robot's heading theta0 and the reference
+ * velocity at t = 0 (theta_ref0 = "tangent": the reference's direction) */
+static inline lt_real linterp_theta_ref0(lt_real theta0, lt_real dx_ref0, lt_real dy_ref0)
+{
+    return li_theta_ref0_tangent(theta0, dx_ref0, dy_ref0);
+}
+""",
+}
+_BASELINE = {
+    "vfo": ("vfo_params", ("k_p", "k_a"), "vfo_step"),
+    "kanayama": ("kanayama_params", ("K_x", "K_y", "K_theta"), "kanayama_step"),
+}
+
+
+def params_header(spec, precision: str, version: str) -> str:
+    """linterp_params.h: the exported row as a ``static const`` structure of the
+    controller's own parameter type, with LINTERP_TS and (LI) the θ_ref,0 rule."""
     if spec.kind == "li":
-        header = li_header(spec, real, hc, fmt)
-        source = li_source(spec, cc, fmt, precision)
+        include, ctype, step = "linterp_li.h", "li_params", "li_step"
+        fields = _li_params(spec)
     else:
-        header = baseline_header(spec, real, hc, fmt)
-        source = baseline_source(spec, cc, fmt)
-    if precision == "float":
-        header, source = to_float(header), to_float(source)
-    return {
-        h_name: header,
-        c_name: source,
-        "test_golden.c": test_golden_c(spec.stem, spec.kind, spec.p, real, TOLERANCE[precision]),
-        "bench.c": bench_c(spec.stem, spec.kind, spec.p, real),
-        "Makefile": makefile(spec.stem),
-    }
+        include = "linterp_baselines.h"
+        ctype, names, step = _BASELINE[spec.kind]
+        fields = [f".{g} = {literal(spec.gains[g])}" for g in names]
+    body = "".join(f"    {f},\n" for f in fields)
+    out = [
+        header_comment(spec, precision, version),
+        "#ifndef LINTERP_PARAMS_H\n#define LINTERP_PARAMS_H\n\n",
+        f'#include "{include}"\n\n',
+    ]
+    if spec.kind == "li" and spec.p:
+        out.append(f'#if LI_PMAX < {spec.p}\n#error "these parameters need LI_PMAX >= '
+                   f'{spec.p} (-DLI_PMAX={spec.p})"\n#endif\n\n')  # fmt: skip
+    out.append(f"#define LINTERP_TS {repr(float(spec.Ts))} /* s: call {step} once every Ts */\n\n")
+    out.append(f"/* the tuned controller: pass &LINTERP_PARAMS to every {step} */\n")
+    out.append(f"static const {ctype} LINTERP_PARAMS = {{\n{body}}};\n")
+    if spec.kind == "li":
+        out.append("\n" + THETA_REF0[spec.theta_ref0])
+    out.append("\n#endif /* LINTERP_PARAMS_H */\n")
+    return "".join(out)
+
+
+def generate_c(spec, precision: str, version: str) -> dict[str, str | bytes]:
+    """{file name: content} of a C export: the copied controller (bytes, unchanged), its
+    parameters, its golden test and benchmark, and the Makefile."""
+    files: dict[str, str | bytes] = dict(copied_sources(spec.kind))
+    files[PARAMS_HEADER] = params_header(spec, precision, version)
+    files["test_golden.c"] = test_golden_c(spec.kind, spec.p, TOLERANCE)
+    files["bench.c"] = bench_c(spec.kind, spec.p)
+    files["Makefile"] = makefile(COPIED[spec.kind], build_flags(spec, precision), precision)
+    return files

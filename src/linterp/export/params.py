@@ -40,6 +40,7 @@ def describe_settings(spec) -> str:
                 out.append(f"{k} {spec.options[k]!r}")
         if spec.options.get("saturate_output"):
             out.append("saturate_output")
+        out.append(f"hold delta = {spec.hold_delta!r} m")
     return ", ".join(out)
 
 
@@ -55,6 +56,9 @@ def parameters(spec, version: str) -> dict:
         for k in ("clamp", "gate"):
             if k in spec.options:
                 out[k] = float(spec.options[k])
+        # the stand-still hold: fraction η of the reference's largest step, δ in m
+        if spec.hold is not None:
+            out |= {"hold": spec.hold, "hold_delta": spec.hold_delta}
         out["roots"] = [float(v) for v in spec.draws.values()]
     out |= {k: float(v) for k, v in spec.gains.items()}
     out |= {"source": spec.source, "sim": spec.sim, "cost": spec.cost}

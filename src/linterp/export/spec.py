@@ -5,6 +5,10 @@ metadata, the full config of the scenario it was tuned on. :func:`load_spec` pic
 (the minimum-cost one, or a given ``sim``) and returns an :class:`ExportSpec`: the gains
 exactly as the table stores them (the very numbers that were simulated), the roots they
 came from, the scenario config and a batch-1 controller built from them.
+
+The exported C step is the closed loop's own (``linterp.native``'s ``li_step``,
+``vfo_step``, ``kanayama_step``), stand-still hold included, so the spec carries the hold
+threshold δ of the tuned controller too.
 """
 
 from __future__ import annotations
@@ -14,15 +18,16 @@ from pathlib import Path
 
 import numpy as np
 
+from linterp.core.controllers import HOLD
 from linterp.errors import LinterpError
 
 __all__ = ["ExportSpec", "load_spec", "KINDS"]
 
-# controller family -> file stem and C prefix of its export
+# controller family -> stem of its parameter files (json/toml/yaml) and C prefix of its step
 KINDS = {
     "li": ("linterp_li", "li"),
     "vfo": ("linterp_vfo", "vfo"),
-    "kanayama": ("linterp_kanayama", "kan"),
+    "kanayama": ("linterp_kanayama", "kanayama"),
 }
 
 # LinearInterpolation keywords an export may add (anti-windup: our extension, not the
@@ -46,6 +51,8 @@ class ExportSpec:
     v_law: str = "lsq"
     theta_ref0: str = "state"
     options: dict = field(default_factory=dict)  # LinearInterpolation anti-windup keywords
+    hold: float | None = HOLD  # li: the stand-still fraction η the table was tuned with
+    hold_delta: float = 0.0  # li: δ = η·s in m, s the scenario reference's step_scale
 
     @property
     def p(self) -> int:
@@ -61,9 +68,8 @@ class ExportSpec:
 
     def controller(self):
         """The batch-1 linterp controller with exactly these gains (validates them): the
-        Python twin of the exported C step. That step computes eq. (9) at every sample,
-        including where a reference stands still (it has no stand-still hold, ``hold`` of
-        LinearInterpolation), so the twin is built with hold=None."""
+        Python twin of the exported C step, with the tuned stand-still hold (``hold`` of
+        LinearInterpolation; the C step gets its threshold as ``hold_delta``)."""
         from linterp.core.baselines import VFO, Kanayama
         from linterp.core.controllers import LinearInterpolation
 
@@ -79,7 +85,7 @@ class ExportSpec:
             Ts=self.Ts,
             v_law=self.v_law,
             theta_ref0=self.theta_ref0,
-            **{**self.options, "hold": None},
+            **{**self.options, "hold": self.hold},
         )
 
 
@@ -108,6 +114,14 @@ def _li_options(options: dict | None) -> dict:
     if opts.get("antiwindup", "none") == "none":
         opts.pop("antiwindup", None)
     return {k: v for k, v in opts.items() if v is not None and v is not False}
+
+
+def _hold_delta(config: dict) -> float:
+    """δ = η·s of the tuned controller on its scenario (LinearInterpolation._held): η the
+    stand-still fraction, s the reference's largest step in m."""
+    from linterp.scenario import Scenario
+
+    return float(HOLD * Scenario.from_config(config).reference.step_scale)
 
 
 # the table's columns that are neither draws nor gains (the last four: the run's identity)
@@ -171,6 +185,7 @@ def load_spec(
         v_law=str(meta.get("v_law", "lsq")),
         theta_ref0=str(cfg.get("controller", {}).get("theta_ref0", "state")),
         options=opts,
+        hold_delta=_hold_delta(cfg) if kind == "li" else 0.0,
     )
     spec.controller()  # validates gains and options now, with the library's message
     return spec
