@@ -54,9 +54,9 @@ def assert_same(got, want):
 
 def compare(ctrl, plant, ref, pose0, N, *, speeds0=None, record=False, window=None, dd=10.0):
     kw = dict(speeds0=speeds0, record=record, window=window, divergence_distance=dd)
-    with pinned_atan2():
+    with pinned_atan2():  # for the controllers' initial memory too (computed in Python)
         want = simulate(ctrl, plant, ref, pose0, N, **kw)
-    got = loop.simulate(ctrl, plant, ref, pose0, N, **kw)
+        got = loop.simulate(ctrl, plant, ref, pose0, N, **kw)
     assert got is not None
     for name in ("diverged_at", "window_start"):
         assert_same(getattr(got, name), getattr(want, name))
@@ -282,8 +282,8 @@ def test_scenario_costs_equal_the_numpy_metrics(aw):
     cfg = load_config("configs/table1.toml")
     draws = np.random.default_rng(2).uniform(0.88, 0.99, (3, 2))
     ctrl = robust.build_candidates("li", 1, np.repeat(draws, 6, axis=0), cfg, "lsq", opts)
-    got = robust.run_block(sset, scenarios, ctrl, 0.05)
     with pinned_atan2():
+        got = robust.run_block(sset, scenarios, ctrl, 0.05)
         want = robust.run_block_numpy(sset, scenarios, ctrl, 0.05)
     assert got.keys() == want.keys()
     for k in want:

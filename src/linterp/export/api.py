@@ -42,5 +42,5 @@ def export(
     if check:
         from .native import run_golden_test
 
-        proc = run_golden_test(out, res.spec.stem)
+        proc = run_golden_test(out, res.spec, res.precision)
     return res, proc
