@@ -8,8 +8,10 @@ from pathlib import Path
 from unittest import mock
 
 import numpy as np
+from hypothesis import strategies as st
 
 import linterp as L
+from linterp.core.controllers import ANTIWINDUP, V_LAWS, LinearInterpolation
 from linterp.scenario.config import load_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -69,3 +71,27 @@ def pinned_atan2():
         _LIBM_ATAN2 = np.vectorize(math.atan2, otypes=[float])
     with mock.patch.object(np, "arctan2", lambda y, x: _LIBM_ATAN2(y, x)):
         yield
+
+
+@st.composite
+def li_controllers(draw, B: int, low: float = 0.5, **extra):
+    """A batch of B linear-interpolation controllers: p = 0..6 roots in (low, 0.99), any V
+    law and anti-windup mode with its settings; ``extra`` maps further keywords to their
+    strategies (e.g. theta_ref0, hold)."""
+    p = draw(st.integers(0, 6))
+    roots = draw(st.lists(st.floats(low, 0.99), min_size=(p + 1) * B, max_size=(p + 1) * B))
+    aw = draw(st.sampled_from(ANTIWINDUP))
+    kw = dict(v_law=draw(st.sampled_from(V_LAWS)), antiwindup=aw)
+    kw |= {name: draw(strategy) for name, strategy in extra.items()}
+    if aw in ("conditional", "backcalc") or draw(st.booleans()):
+        kw["limits"] = (draw(st.floats(0.2, 2.0)), draw(st.floats(0.5, 3.0)))
+        kw["saturate_output"] = draw(st.booleans())
+    if aw == "clamp":
+        kw["clamp"] = draw(st.floats(1e-3, 0.5))
+    if aw == "conditional" and draw(st.booleans()):
+        kw["gate"] = draw(st.floats(0.01, 1.0))
+    if aw == "backcalc":
+        kw["k_aw"] = draw(st.floats(0.05, 1.0))
+        if draw(st.booleans()):
+            kw["accel_limits"] = (draw(st.floats(0.1, 1.0)), draw(st.floats(0.5, 3.0)))
+    return LinearInterpolation.from_roots(np.array(roots).reshape(B, p + 1), TS, **kw)

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import helpers
 import numpy as np
 import pytest
 from helpers import pinned_atan2, stopping_reference
@@ -33,7 +34,7 @@ from hypothesis import strategies as st
 import linterp as L
 from linterp import native
 from linterp.core.baselines import VFO, Kanayama
-from linterp.core.controllers import ANTIWINDUP, V_LAWS, LinearInterpolation
+from linterp.core.controllers import V_LAWS, LinearInterpolation
 from linterp.core.cost import METRICS, CostWindow
 from linterp.core.engine import simulate
 from linterp.native import loop
@@ -122,27 +123,8 @@ def scenarios(draw):
     return dict(ref=ref, N=N, B=B, plant=plant, pose0=pose0, speeds0=speeds0, window=window, dd=dd)
 
 
-@st.composite
-def li_controllers(draw, B: int):
-    p = draw(st.integers(0, 6))
-    roots = draw(st.lists(st.floats(0.5, 0.99), min_size=(p + 1) * B, max_size=(p + 1) * B))
-    aw = draw(st.sampled_from(ANTIWINDUP))
-    kw = dict(
-        v_law=draw(st.sampled_from(V_LAWS)), theta_ref0=draw(st.sampled_from(["state", "tangent"]))
-    )
-    kw["antiwindup"] = aw
-    if aw in ("conditional", "backcalc") or draw(st.booleans()):
-        kw["limits"] = (draw(st.floats(0.2, 2.0)), draw(st.floats(0.5, 3.0)))
-        kw["saturate_output"] = draw(st.booleans())
-    if aw == "clamp":
-        kw["clamp"] = draw(st.floats(1e-3, 0.5))
-    if aw == "conditional" and draw(st.booleans()):
-        kw["gate"] = draw(st.floats(0.01, 1.0))
-    if aw == "backcalc":
-        kw["k_aw"] = draw(st.floats(0.05, 1.0))
-        if draw(st.booleans()):
-            kw["accel_limits"] = (draw(st.floats(0.1, 1.0)), draw(st.floats(0.5, 3.0)))
-    return LinearInterpolation.from_roots(np.array(roots).reshape(B, p + 1), TS, **kw)
+def li_controllers(B: int):
+    return helpers.li_controllers(B, theta_ref0=st.sampled_from(["state", "tangent"]))
 
 
 @settings(max_examples=80, deadline=None)

@@ -12,6 +12,7 @@ difference of the atan2 (glibc against numpy's vectorised routine) is amplified 
 
 from __future__ import annotations
 
+import helpers
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -20,7 +21,7 @@ from hypothesis import strategies as st
 import linterp as L
 from linterp import native
 from linterp.core.baselines import VFO, Kanayama
-from linterp.core.controllers import ANTIWINDUP, V_LAWS, LIBackcalcState, LinearInterpolation
+from linterp.core.controllers import LIBackcalcState, LinearInterpolation
 from linterp.core.trajectories import Reference
 from linterp.native import loop
 from linterp.plants import ActuatorDisturbance, MobileSim, Pioneer, UncertainKinematic
@@ -52,26 +53,8 @@ def references(draw, B: int):
     return Reference(TS, name="pairs", **cols), rng
 
 
-@st.composite
-def li(draw, B: int):
-    p = draw(st.integers(0, 6))
-    roots = np.array(draw(st.lists(st.floats(0.3, 0.99), min_size=(p + 1) * B,
-                                   max_size=(p + 1) * B))).reshape(B, p + 1)  # fmt: skip
-    aw = draw(st.sampled_from(ANTIWINDUP))
-    kw = dict(v_law=draw(st.sampled_from(V_LAWS)), antiwindup=aw)
-    if aw in ("conditional", "backcalc") or draw(st.booleans()):
-        kw["limits"] = (draw(st.floats(0.2, 2.0)), draw(st.floats(0.5, 3.0)))
-        kw["saturate_output"] = draw(st.booleans())
-    if aw == "clamp":
-        kw["clamp"] = draw(st.floats(1e-3, 0.5))
-    if aw == "conditional" and draw(st.booleans()):
-        kw["gate"] = draw(st.floats(0.01, 1.0))
-    if aw == "backcalc":
-        kw["k_aw"] = draw(st.floats(0.05, 1.0))
-        if draw(st.booleans()):
-            kw["accel_limits"] = (draw(st.floats(0.1, 1.0)), draw(st.floats(0.5, 3.0)))
-    kw["hold"] = draw(st.sampled_from([None, 0.05, 0.5]))
-    return LinearInterpolation.from_roots(roots, TS, **kw)
+def li(B: int):
+    return helpers.li_controllers(B, low=0.3, hold=st.sampled_from([None, 0.05, 0.5]))
 
 
 def li_state(ctrl, rng, theta):
