@@ -118,7 +118,7 @@ def test_bad_keys_are_one_line_errors(path, value, match):
     assert "\n" not in str(exc.value)
 
 
-def test_bad_family_keys():
+def test_bad_trajectory_keys():
     data = copy.deepcopy(_raw("offset"))
     data["trajectory"][1]["radius"] = [[0.0, 1.0]]
     with pytest.raises(LinterpError, match=r"trajectory\[1\].radius"):
@@ -126,6 +126,14 @@ def test_bad_family_keys():
     data = copy.deepcopy(_raw("offset"))
     data["trajectory"][0]["kind"] = "spiral"
     with pytest.raises(LinterpError, match=r"trajectory\[0\].kind"):
+        parse_scenario_set(data)
+
+
+def test_family_section_is_an_unknown_key():
+    # "family" names a controller family only: a [[family]] table is not read as trajectories
+    data = copy.deepcopy(_raw("offset"))
+    data["family"] = data.pop("trajectory")
+    with pytest.raises(LinterpError, match=r"^scenario set section 'family' is unknown; allowed: "):
         parse_scenario_set(data)
 
 

@@ -1,6 +1,6 @@
 """Scenario sets: seeded distributions of closed-loop scenarios, described in TOML.
 
-A scenario set says where gains must work: the trajectory families and their parameter
+A scenario set says where gains must work: the kinds of trajectory and their parameter
 ranges, the robot's initial state relative to the reference, the plant's uncertainty and
 an optional actuator disturbance (Sec. 5.2). Scenarios are drawn S at a time; scenario i
 of stream ``stream`` draws from ``SeedSequence(seed, spawn_key=(1000, stream, i))`` only, so a
@@ -36,7 +36,8 @@ else:  # pragma: no cover
 __all__ = [
     "TUNING_STREAM",
     "VALIDATION_STREAM",
-    "FAMILIES",
+    "TRAJECTORY_KINDS",
+    "TrajectoryKind",
     "Range",
     "ScenarioSet",
     "DrawnScenario",
@@ -49,12 +50,13 @@ __all__ = [
 TUNING_STREAM = 0
 VALIDATION_STREAM = 1
 # first spawn-key entry of every scenario draw: the candidate draws of linterp.tuning use
-# keys (p,) and (p, family) with p <= 20, so no scenario ever shares their numbers
+# keys (p,) and (p, s), s a controller family's stream, with p <= 20, so no scenario
+# ever shares their numbers
 SCENARIO_KEY = 1000
 SETS_DIR = Path(__file__).resolve().parents[1] / "data" / "scenario_sets"
 
-# the drawn parameters of each family, in draw order (one uniform number each)
-FAMILIES: dict[str, tuple[str, ...]] = {
+# the drawn parameters of each kind of trajectory, in draw order (one uniform number each)
+TRAJECTORY_KINDS: dict[str, tuple[str, ...]] = {
     "sinusoid": ("amplitude", "omega", "speed"),
     "line": ("speed",),
     "circle": ("radius", "speed"),
@@ -132,7 +134,9 @@ class Range:
 
 
 @dataclass(frozen=True)
-class Family:
+class TrajectoryKind:
+    """One ``[[trajectory]]`` entry: a kind of reference, its weight and parameter ranges."""
+
     kind: str
     weight: float
     params: dict  # name -> Range
@@ -167,7 +171,7 @@ class ScenarioSet:
     Ts: float
     n_steps: int
     divergence_distance: float
-    families: tuple[Family, ...]
+    trajectories: tuple[TrajectoryKind, ...]
     offset: Range
     bearing: Range
     heading_error: Range
@@ -196,11 +200,11 @@ class ScenarioSet:
         rng = np.random.default_rng(
             np.random.SeedSequence(seed, spawn_key=(SCENARIO_KEY, stream, i))
         )
-        w = np.array([f.weight for f in self.families])
-        fam = self.families[_pick(rng.random(), w / w.sum())]
-        params = {k: fam.params[k].sample(rng.random()) for k in FAMILIES[fam.kind]}
+        w = np.array([t.weight for t in self.trajectories])
+        traj = self.trajectories[_pick(rng.random(), w / w.sum())]
+        params = {k: traj.params[k].sample(rng.random()) for k in TRAJECTORY_KINDS[traj.kind]}
         u_path = rng.random()
-        ref = self._reference(fam, params, u_path)
+        ref = self._reference(traj, params, u_path)
         u = rng.random(4)  # offset, bearing, heading error, at rest
         d = self.offset.sample(u[0])
         beta, he = self.bearing.sample(u[1]), self.heading_error.sample(u[2])
@@ -224,23 +228,25 @@ class ScenarioSet:
                 np.random.SeedSequence(seed, spawn_key=(SCENARIO_KEY, stream, i, 1))
             )
             deltas = drng.uniform(-bound, bound, size=(self.n_steps, 2))
-        if fam.kind == "csv":
-            params = {"path": str(fam.paths[min(int(u_path * len(fam.paths)), len(fam.paths) - 1)])}
+        if traj.kind == "csv":
+            params = {
+                "path": str(traj.paths[min(int(u_path * len(traj.paths)), len(traj.paths) - 1)])
+            }
         return DrawnScenario(
-            i, fam.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest
+            i, traj.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest
         )
 
-    def _reference(self, fam: Family, params: dict, u_path: float) -> Reference:
-        """The family's reference over exactly n_steps + 1 samples at Ts."""
+    def _reference(self, traj: TrajectoryKind, params: dict, u_path: float) -> Reference:
+        """The entry's reference over exactly n_steps + 1 samples at Ts."""
         Ts, dur = self.Ts, self.duration
-        if fam.kind == "csv":
-            path = fam.paths[min(int(u_path * len(fam.paths)), len(fam.paths) - 1)]
+        if traj.kind == "csv":
+            path = traj.paths[min(int(u_path * len(traj.paths)), len(traj.paths) - 1)]
             ref = make_reference("csv", Ts, path=path)
-        elif fam.kind == "square":
+        elif traj.kind == "square":
             laps = (dur + 2 * Ts) * params["speed"] / (4 * params["side"])
             ref = make_reference("square", Ts, start=(0.0, 0.0), laps=laps, **params)
         else:
-            ref = make_reference(fam.kind, Ts, duration=dur + Ts, **params)
+            ref = make_reference(traj.kind, Ts, duration=dur + Ts, **params)
         return _cut(ref, self.n_steps)
 
 
@@ -270,7 +276,7 @@ _KEYS = {
     "plant": {"parameters", "spread", "saturate"},
     "disturbance": {"probability", "bound"},
 }
-# physical bounds of the drawn family parameters (all > 0)
+# physical bounds of the drawn trajectory parameters (all > 0)
 _PARAM_LOW = 1e-9
 
 
@@ -334,8 +340,8 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         raise LinterpError("scenario set key 'set.name' must be a non-empty string")
     Ts = _number("set.Ts", s.get("Ts", 0.1), 0.0, 10.0, low_open=True)
     duration = _number("set.duration", s.get("duration", 60.0), Ts, 1e5)
-    fams = data.get("trajectory")
-    if not isinstance(fams, list) or not fams:
+    entries = data.get("trajectory")
+    if not isinstance(entries, list) or not entries:
         raise LinterpError("scenario set needs at least one [[trajectory]] entry")
     params = pl.get("parameters", ["p3dx-laser"])
     if (
@@ -357,7 +363,7 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         divergence_distance=_number(
             "set.divergence_distance", s.get("divergence_distance", 10.0), 0.0, 1e6, True
         ),
-        families=tuple(_family(f, j, base) for j, f in enumerate(fams)),
+        trajectories=tuple(_trajectory_kind(t, j, base) for j, t in enumerate(entries)),
         offset=Range.parse("initial.offset", ini.get("offset", 0.0), 0.0, 1e3),
         bearing=Range.parse(
             "initial.bearing", ini.get("bearing", [-math.pi, math.pi]), -2 * math.pi, 2 * math.pi
@@ -387,24 +393,26 @@ def _speeds(v) -> tuple | None:
     return (float(v[0]), float(v[1]))
 
 
-def _family(f: dict, j: int, base: Path) -> Family:
+def _trajectory_kind(f: dict, j: int, base: Path) -> TrajectoryKind:
     where = f"trajectory[{j}]"
     kind = f.get("kind") if isinstance(f, dict) else None
-    if kind not in FAMILIES:
+    if kind not in TRAJECTORY_KINDS:
         raise LinterpError(
-            f"scenario set key '{where}.kind' must be one of {', '.join(FAMILIES)}; got {kind!r}"
+            f"scenario set key '{where}.kind' must be one of {', '.join(TRAJECTORY_KINDS)}; got {kind!r}"
         )
-    allowed = {"kind", "weight", "label", *FAMILIES[kind]} | ({"paths"} if kind == "csv" else set())
+    allowed = {"kind", "weight", "label", *TRAJECTORY_KINDS[kind]} | (
+        {"paths"} if kind == "csv" else set()
+    )
     unknown = sorted(set(f) - allowed)
     if unknown:
         raise LinterpError(
             f"scenario set key '{where}.{unknown[0]}' is unknown for kind {kind!r}; allowed: {', '.join(sorted(allowed))}"
         )
-    missing = [k for k in FAMILIES[kind] if k not in f]
+    missing = [k for k in TRAJECTORY_KINDS[kind] if k not in f]
     if missing:
         raise LinterpError(f"scenario set key '{where}.{missing[0]}' is required for kind {kind!r}")
     weight = _number(f"{where}.weight", f.get("weight", 1.0), 0.0, 1e6, low_open=True)
-    ranges = {k: Range.parse(f"{where}.{k}", f[k], _PARAM_LOW, 1e3) for k in FAMILIES[kind]}
+    ranges = {k: Range.parse(f"{where}.{k}", f[k], _PARAM_LOW, 1e3) for k in TRAJECTORY_KINDS[kind]}
     paths: tuple = ()
     if kind == "csv":
         raw = f.get("paths")
@@ -413,7 +421,7 @@ def _family(f: dict, j: int, base: Path) -> Family:
                 f"scenario set key '{where}.paths' must be a non-empty list of CSV file names"
             )
         paths = tuple((base / p) if not Path(p).is_absolute() else Path(p) for p in raw)
-    return Family(kind, weight, ranges, paths, str(f.get("label", "")))
+    return TrajectoryKind(kind, weight, ranges, paths, str(f.get("label", "")))
 
 
 # ----------------------------------------------------------------------------- held out
@@ -474,7 +482,7 @@ def _same_path(a: Reference, b: Reference) -> bool:
     return bool(np.hypot(dx, dy).max() < HELD_OUT_PATH)
 
 
-def _family_contains(sset: ScenarioSet, f: Family, e: ExperimentPoint) -> bool:
+def _kind_contains(sset: ScenarioSet, f: TrajectoryKind, e: ExperimentPoint) -> bool:
     if f.kind == "csv":
         return any(_same_path(make_reference("csv", sset.Ts, path=p), e.reference) for p in f.paths)
     return f.kind == e.kind and all(f.params[k].contains(v) for k, v in e.params.items())
@@ -499,14 +507,14 @@ def check_held_out(sset: ScenarioSet) -> None:
 
     Name rule: the set's name, an entry's label or a CSV file's stem equals (ignoring
     case) one of EXPERIMENT_NAMES. Support rule: for some experiment point and some
-    trajectory entry, every drawn coordinate of the experiment — the family parameters
+    trajectory entry, every drawn coordinate of the experiment — the trajectory parameters
     (or, for CSV files, the path within HELD_OUT_PATH m), the offset, bearing and
     heading error, at rest or moving, the disturbance — lies in the set's range widened
     by HELD_OUT_REL. The plant and the duration are not coordinates of the rule: it
     errs on the side of refusing.
     """
-    labels = [sset.name] + [f.label for f in sset.families]
-    labels += [Path(p).stem for f in sset.families for p in f.paths]
+    labels = [sset.name] + [t.label for t in sset.trajectories]
+    labels += [Path(p).stem for t in sset.trajectories for p in t.paths]
     for lab in labels:
         if lab.strip().lower() in EXPERIMENT_NAMES:
             raise LinterpError(
@@ -516,8 +524,8 @@ def check_held_out(sset: ScenarioSet) -> None:
     for e in experiment_points(sset.Ts):
         if not _initial_contains(sset, e):
             continue
-        for j, f in enumerate(sset.families):
-            if _family_contains(sset, f, e):
+        for j, f in enumerate(sset.trajectories):
+            if _kind_contains(sset, f, e):
                 raise LinterpError(
                     f"scenario set '{sset.name}': trajectory[{j}] ({f.kind}) with its initial "
                     f"state contains the Sec. 5 experiment '{e.name}', which is held out of "
