@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from linterp.tuning.robust import parse_objective, robust_objective
+
+from linterp.tuning.objectives import parse_objective, robust_objective
 
 META = {"sim", "scenario", "cost_reach", "cost_whole", "iae", "effort", "reached_at",
         "diverged_at", "saturated_share", "status"}  # fmt: skip

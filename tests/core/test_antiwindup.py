@@ -261,3 +261,67 @@ def test_gate_freezes_far_from_the_reference(rng):
     np.testing.assert_array_equal(s.U[:, :, ~far], s0.U[:, :, ~far])
     with pytest.raises(LinterpError, match="gate"):
         L.LinearInterpolation(k, K, TS, gate=0.3)  # gate without 'conditional'
+
+
+# ------------------------------------------------------------- parsed by the controller
+
+
+@pytest.mark.parametrize(
+    "text, tag, want",
+    [
+        (None, "", {}),
+        ("none", "", {}),
+        ("conditional", "_conditional", {"antiwindup": "conditional", "gate": None}),
+        ("Conditional:0.3", "_conditional03", {"antiwindup": "conditional", "gate": 0.3}),
+        ("clamp:0.5", "_clamp05", {"antiwindup": "clamp", "clamp": 0.5}),
+        ("backcalc", "_backcalc", {"antiwindup": "backcalc", "k_aw": 1.0}),
+        ("backcalc:0.3", "_backcalc03", {"antiwindup": "backcalc", "k_aw": 0.3}),
+    ],
+)
+def test_antiwindup_options_use_the_limits_given(text, tag, want):
+    from linterp.core.controllers import antiwindup_options
+
+    lim, acc = (0.4, 0.9), (0.2, 0.8)  # not the Pioneer's: they must come from the caller
+    opts, got_tag = antiwindup_options(text, limits=lim, accel_limits=acc)
+    assert got_tag == tag
+    for k, v in want.items():
+        assert opts[k] == v
+    if want.get("antiwindup") in ("conditional", "backcalc"):
+        assert opts["limits"] == lim
+    assert ("accel_limits" in opts) == (want.get("antiwindup") == "backcalc")
+    if "accel_limits" in opts:
+        assert opts["accel_limits"] == acc
+        ctrl = L.LinearInterpolation.from_roots(np.array([[0.9, 0.9]]), TS, **opts)
+        assert ctrl.limits == lim and ctrl.accel_limits == acc
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("magic", r"^antiwindup must be one of none, conditional, clamp, backcalc \(with :value\); got 'magic'$"),
+        ("clamp", r"^antiwindup clamp needs a bound in m/rad, e\.g\. clamp:0\.5$"),
+        ("clamp:x", r"^antiwindup value must be a number; got 'clamp:x'$"),
+        ("backcalc:2", r"^antiwindup 'backcalc:2': k_aw must be in \(0, 1\]"),
+        ("conditional:-1", r"^antiwindup 'conditional:-1': gate must be"),
+    ],
+)  # fmt: skip
+def test_antiwindup_options_errors_are_one_line(text, match):
+    from linterp.core.controllers import antiwindup_options
+
+    with pytest.raises(LinterpError, match=match) as exc:
+        antiwindup_options(text, limits=LIMITS, accel_limits=(0.3, 1.745))
+    assert exc.value.param == "antiwindup"
+    assert "\n" not in str(exc.value)
+
+
+def test_robust_antiwindup_takes_the_limits_of_the_sets_pioneer():
+    from linterp.scenario.sets import load_scenario_set
+    from linterp.tuning.robust import antiwindup_for_set, set_plant
+
+    sset = load_scenario_set("robust")
+    plant = set_plant(sset)
+    opts, tag = antiwindup_for_set(sset, "backcalc:0.3")
+    assert tag == "_backcalc03"
+    assert opts["limits"] == (plant.u_max, plant.w_max)
+    assert opts["accel_limits"] == (plant.du_max, plant.dw_max)
+    assert plant.saturate == sset.saturate and plant.saturate_accel == sset.saturate

@@ -278,7 +278,7 @@ def test_scenario_costs_equal_the_numpy_metrics(aw):
 
     sset = load_scenario_set("robust")
     scenarios = sset.draw(0, 6)
-    opts = robust.parse_antiwindup(aw)[0]
+    opts = robust.antiwindup_for_set(sset, aw)[0]
     cfg = load_config("configs/table1.toml")
     draws = np.random.default_rng(2).uniform(0.88, 0.99, (3, 2))
     ctrl = robust.build_candidates("li", 1, np.repeat(draws, 6, axis=0), cfg, "lsq", opts)

@@ -14,6 +14,7 @@ from linterp.core.gains import characteristic_polynomial, gains_from_pair, gains
 from linterp.errors import LinterpError
 from linterp.scenario.config import load_config
 from linterp.tuning.montecarlo import run_tune
+from linterp.tuning.objectives import parse_objective, robust_objective
 from linterp.tuning.optimize import (
     METHODS,
     ROOT_BOXES,
@@ -21,7 +22,6 @@ from linterp.tuning.optimize import (
     optimise,
     search_space,
 )
-from linterp.tuning.robust import parse_objective, robust_objective
 from linterp.tuning.search import history_columns, search_set, search_single
 from linterp.tuning.spec import resolve_run
 

@@ -87,14 +87,15 @@ def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Pa
 def _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios, backend):
     """(scenario set, objective, anti-windup options), each checked before any work."""
     from ..scenario.sets import load_scenario_set
-    from ..tuning.robust import cost_column, parse_antiwindup, parse_objective
+    from ..tuning.objectives import cost_column, parse_objective
+    from ..tuning.robust import antiwindup_for_set
     from ..tuning.robust_tune import check_robust_run
 
     check_robust_run(backend, n_scenarios)
     sset = load_scenario_set(scenario_set)
     obj = parse_objective(objective)
     cost_column(cost)
-    options, _ = parse_antiwindup(antiwindup)
+    options, _ = antiwindup_for_set(sset, antiwindup)
     return sset, obj, options
 
 
@@ -150,7 +151,8 @@ def _check_validate(sim, best, seed, cost, confidence, threshold) -> None:
     import numpy as np
 
     from ..errors import LinterpError
-    from ..tuning.robust import cost_column, exceedance_bound
+    from ..tuning.objectives import cost_column
+    from ..tuning.statistics import exceedance_bound
 
     if sim is not None and best:
         raise LinterpError("give either `sim` N or `best`, not both", param="sim")

@@ -31,6 +31,7 @@ __all__ = [
     "wrap_angle",
     "linear_velocity",
     "hard_controller",
+    "antiwindup_options",
 ]
 
 V_LAWS = ("paper", "arc", "lsq")
@@ -435,3 +436,51 @@ class LinearInterpolation:
 def hard_controller(Ts: float, batch: int = 1, v_law: str = "lsq") -> LinearInterpolation:
     """The ideal controller of Sec. 2.2.1: k = 0, p = 0."""
     return LinearInterpolation(k=np.zeros(batch), K=np.zeros((batch, 0)), Ts=Ts, v_law=v_law)
+
+
+def antiwindup_options(text: str | None, *, limits, accel_limits) -> tuple[dict, str]:
+    """``none``, ``conditional[:gate_m]``, ``clamp:bound`` or ``backcalc[:K_aw]`` →
+    (:class:`LinearInterpolation` options, file tag), checked by the controller itself.
+
+    ``limits`` (V_max m/s, W_max rad/s) and, for backcalc, ``accel_limits`` (du_max m/s²,
+    dw_max rad/s²) are the plant's (e.g. a :class:`~linterp.plants.Pioneer`'s ``u_max``,
+    ``w_max``, ``du_max``, ``dw_max``); the modes are those of the class docstring (our
+    extension, not in the paper). The tag names the files: ``""`` for none,
+    ``_conditional``, ``_clamp05`` for ``clamp:0.5``, ``_backcalc03`` for ``backcalc:0.3``.
+    """
+    t = (text or "none").strip().lower()
+    kind, _, arg = t.partition(":")
+    if kind not in ANTIWINDUP:
+        raise LinterpError(
+            f"antiwindup must be one of {', '.join(ANTIWINDUP)} (with :value); got {text!r}",
+            param="antiwindup",
+        )
+    if kind == "none":
+        return {}, ""
+    try:
+        val = float(arg) if arg else None
+    except ValueError:
+        raise LinterpError(
+            f"antiwindup value must be a number; got {text!r}", param="antiwindup"
+        ) from None
+    opts = _antiwindup_mode(kind, val, limits, accel_limits)
+    try:  # the controller's own checks, on a one-member p = 1 controller, before any work
+        LinearInterpolation.from_roots(np.array([[0.9, 0.9]]), 0.1, **opts)
+    except LinterpError as exc:
+        raise LinterpError(f"antiwindup {text!r}: {exc}", param="antiwindup") from None
+    return opts, "_" + t.replace(":", "").replace(".", "")
+
+
+def _antiwindup_mode(kind: str, val: float | None, limits, accel_limits) -> dict:
+    """The options of one anti-windup mode (``val``: the number after the colon, if any)."""
+    if kind == "conditional":
+        return {"antiwindup": "conditional", "limits": tuple(limits), "gate": val}
+    if kind == "clamp":
+        if val is None:
+            raise LinterpError(
+                "antiwindup clamp needs a bound in m/rad, e.g. clamp:0.5", param="antiwindup"
+            )
+        return {"antiwindup": "clamp", "clamp": val}
+    k_aw = 1.0 if val is None else val
+    return {"antiwindup": "backcalc", "limits": tuple(limits), "k_aw": k_aw,
+            "accel_limits": tuple(accel_limits)}  # fmt: skip

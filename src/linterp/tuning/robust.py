@@ -1,4 +1,4 @@
-"""Candidates × scenarios in one vectorised run, per-scenario costs and robust objectives.
+"""Candidates × scenarios in one vectorised run, and their per-scenario costs.
 
 Every candidate gain vector is simulated on every scenario of a scenario set
 (:mod:`linterp.scenario.sets`) in one batch: batch member b = c·S + s is candidate c on
@@ -16,18 +16,19 @@ numpy engine's :class:`~linterp.core.cost.CostAccumulator`, the same sums):
 
 A run that diverged (or, for ``cost_reach``, never reached) costs +inf. A candidate is
 infeasible if it has an infinite cost in any scenario, or if its mean share of control
-samples spent saturated exceeds an optional bound; its objective is then +inf.
+samples spent saturated exceeds an optional bound; its objective is then +inf. The
+objectives are :mod:`linterp.tuning.objectives`, the validation statistics
+:mod:`linterp.tuning.statistics`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.controllers import LinearInterpolation
+from ..core.controllers import antiwindup_options
 from ..core.cost import CostWindow
 from ..core.engine import simulate
 from ..core.families import family
@@ -37,152 +38,48 @@ from ..plants import ActuatorDisturbance, Pioneer
 from ..scenario.config import config_from_dict
 from ..scenario.sets import TUNING_STREAM, ScenarioSet
 from .backends import BACKENDS, quiet_resource_tracker
+from .objectives import cost_column, parse_objective, robust_objective
 
 __all__ = [
     "METRIC_COLUMNS",
-    "COST_KINDS",
-    "cost_column",
     "check_run",
     "check_scenario_memory",
-    "Objective",
-    "parse_objective",
-    "cvar",
-    "objective_values",
     "scenario_batch",
     "scenario_columns",
     "run_block",
     "run_block_numpy",
     "evaluate",
     "RobustResult",
-    "AW_KINDS",
-    "parse_antiwindup",
-    "clopper_pearson",
-    "exceedance_bound",
-    "validation_summary",
+    "set_plant",
+    "antiwindup_for_set",
 ]
 
-COST_KINDS = ("reach", "whole", "iae")
 _REF_FIELDS = ("x", "y", "dx", "dy", "ddx", "ddy")
 
 
-# ----------------------------------------------------------------------------- objectives
+# ----------------------------------------------------------------------------- batches
 
 
-@dataclass(frozen=True)
-class Objective:
-    """mean, max, quantile:q (q ∈ [0, 1]) or cvar:α (α ∈ [0, 1)) of the scenario costs."""
-
-    kind: str
-    level: float | None = None
-
-    @property
-    def label(self) -> str:
-        return self.kind if self.level is None else f"{self.kind}:{self.level:g}"
-
-
-def parse_objective(text: str) -> Objective:
-    """``mean``, ``max``, ``quantile:0.95`` or ``cvar:0.9`` → :class:`Objective`."""
-    t = str(text).strip().lower()
-    if t in ("mean", "max"):
-        return Objective(t)
-    kind, _, lev = t.partition(":")
-    try:
-        level = float(lev)
-    except ValueError:
-        level = math.nan
-    if kind == "quantile" and 0.0 <= level <= 1.0:
-        return Objective("quantile", level)
-    if kind == "cvar" and 0.0 <= level < 1.0:
-        return Objective("cvar", level)
-    raise LinterpError(
-        f"objective must be mean, max, quantile:q with q in [0, 1] or cvar:a with a in [0, 1); "
-        f"got {text!r}",
-        param="objective",
+def set_plant(sset: ScenarioSet, parameters: str | None = None, **kw) -> Pioneer:
+    """The Pioneer every run of a scenario set drives: identified set ``parameters`` (the
+    set's first by default), saturated as the set says; ``kw``: more Pioneer fields
+    (``theta_rows``). Its ``u_max``, ``w_max``, ``du_max``, ``dw_max`` are the limits an
+    anti-windup setting is parsed with (:func:`~linterp.core.controllers.antiwindup_options`)."""
+    return Pioneer(
+        parameters=parameters or sset.parameters[0],
+        saturate=sset.saturate,
+        saturate_accel=sset.saturate,
+        **kw,
     )
 
 
-def cvar(costs: np.ndarray, alpha: float) -> np.ndarray:
-    """CVaR_α along the last axis: the mean of the worst (1 − α) share of the samples.
-
-    With S samples and m = (1 − α)·S, the worst ⌊m⌋ samples count fully and the next one
-    with weight m − ⌊m⌋ (the CVaR of the empirical distribution, Rockafellar & Uryasev);
-    α = 0 is the mean, and m ≤ 1 gives the maximum.
-    """
-    c = -np.sort(-np.asarray(costs, dtype=float), axis=-1)  # descending
-    S = c.shape[-1]
-    m = (1.0 - alpha) * S
-    full = int(math.floor(m + 1e-12))
-    w = np.zeros(S)
-    w[:full] = 1.0
-    if full < S:
-        w[full] = m - full
-    with np.errstate(invalid="ignore"):  # inf·0 for the samples of weight 0
-        terms = np.where(w > 0, c * w, 0.0)
-    return terms.sum(axis=-1) / m
-
-
-def objective_values(costs: np.ndarray, obj: Objective) -> np.ndarray:
-    """The objective of each row of a (candidates, scenarios) cost matrix (inf stays inf)."""
-    costs = np.asarray(costs, dtype=float)
-    if obj.kind == "mean":
-        return costs.mean(axis=-1)
-    if obj.kind == "max":
-        return costs.max(axis=-1)
-    if obj.kind == "quantile":
-        return np.quantile(costs, obj.level, axis=-1)
-    return cvar(costs, obj.level)
-
-
-# ----------------------------------------------------------------------------- anti-windup
-
-
-AW_KINDS = ("none", "conditional", "clamp", "backcalc")
-
-
-def parse_antiwindup(text: str | None) -> tuple[dict, str]:
-    """``none``, ``conditional[:gate_m]``, ``clamp:bound`` or ``backcalc[:K_aw]`` →
-    (LinearInterpolation options, file tag). Limits are the Pioneer's: 0.75 m/s,
-    1.745 rad/s and, for backcalc, 0.3 m/s², 1.745 rad/s² over one Ts."""
-    t = (text or "none").strip().lower()
-    kind, _, arg = t.partition(":")
-    if kind not in AW_KINDS:
-        raise LinterpError(
-            f"antiwindup must be one of {', '.join(AW_KINDS)} (with :value); got {text!r}",
-            param="antiwindup",
-        )
-    if kind == "none":
-        return {}, ""
-    try:
-        val = float(arg) if arg else None
-    except ValueError:
-        raise LinterpError(
-            f"antiwindup value must be a number; got {text!r}", param="antiwindup"
-        ) from None
-    limits = (Pioneer().u_max, Pioneer().w_max)
-    if kind == "conditional":
-        opts = {"antiwindup": "conditional", "limits": limits, "gate": val}
-    elif kind == "clamp":
-        if val is None:
-            raise LinterpError(
-                "antiwindup clamp needs a bound in m/rad, e.g. clamp:0.5", param="antiwindup"
-            )
-        opts = {"antiwindup": "clamp", "clamp": val}
-    else:
-        opts = {"antiwindup": "backcalc", "limits": limits, "k_aw": 1.0 if val is None else val,
-                "accel_limits": (Pioneer().du_max, Pioneer().dw_max)}  # fmt: skip
-    _check_antiwindup(opts, text)
-    return opts, "_" + t.replace(":", "").replace(".", "")
-
-
-def _check_antiwindup(opts: dict, text) -> None:
-    # the controller's own checks, on a one-member p = 1 controller, before any work
-    try:
-        LinearInterpolation.from_roots(np.array([[0.9, 0.9]]), 0.1, **opts)
-    except LinterpError as exc:
-        raise LinterpError(f"antiwindup {text!r}: {exc}", param="antiwindup") from None
-
-
-# ----------------------------------------------------------------------------- batches
+def antiwindup_for_set(sset: ScenarioSet, text: str | None) -> tuple[dict, str]:
+    """(LinearInterpolation options, file tag) of an anti-windup setting, parsed by the
+    controller with the limits of the set's Pioneer (:func:`set_plant`)."""
+    plant = set_plant(sset)
+    return antiwindup_options(
+        text, limits=(plant.u_max, plant.w_max), accel_limits=(plant.du_max, plant.dw_max)
+    )
 
 
 def scenario_batch(sset: ScenarioSet, scenarios: list, reps: int):
@@ -200,12 +97,7 @@ def scenario_batch(sset: ScenarioSet, scenarios: list, reps: int):
     pose0 = np.tile(np.stack([sc.pose0 for sc in scenarios], axis=1), (1, reps))
     speeds0 = np.tile(np.stack([sc.speeds0 for sc in scenarios], axis=1), (1, reps))
     theta = np.tile(np.stack([sc.theta for sc in scenarios], axis=1), (1, reps))
-    plant = Pioneer(
-        parameters=scenarios[0].parameters,
-        saturate=sset.saturate,
-        saturate_accel=sset.saturate,
-        theta_rows=theta,
-    )
+    plant = set_plant(sset, scenarios[0].parameters, theta_rows=theta)
     if any(sc.disturbance_bound > 0 for sc in scenarios):
         deltas = np.stack([sc.deltas for sc in scenarios], axis=2)  # (N, 2, S)
         plant = ActuatorDisturbance(plant, np.tile(deltas, (1, 1, reps)))
@@ -249,8 +141,7 @@ def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: fl
     if native.available():
         from ..native import loop
 
-        plant = Pioneer(parameters=scenarios[0].parameters, saturate=sset.saturate,
-                        saturate_accel=sset.saturate)  # fmt: skip
+        plant = set_plant(sset, scenarios[0].parameters)
         out = loop.scenario_costs(controller, scenarios, plant, sset.n_steps, sset.Ts,
                                   reach_distance=reach_distance,
                                   divergence_distance=sset.divergence_distance)  # fmt: skip
@@ -356,23 +247,6 @@ class RobustResult:
         df["saturated_share_mean"] = share.mean(axis=1)
         df["saturated_share_max"] = share.max(axis=1)
         return df
-
-
-def cost_column(cost: str) -> str:
-    """The column of a per-scenario cost kind (reach, whole, iae); checks the name."""
-    if cost not in COST_KINDS:
-        raise LinterpError(
-            f"cost must be one of {', '.join(COST_KINDS)}; got {cost!r}", param="cost"
-        )
-    return "iae" if cost == "iae" else f"cost_{cost}"
-
-
-def robust_objective(C: np.ndarray, obj: Objective, feasible: np.ndarray) -> np.ndarray:
-    """The objective per candidate; +inf for infeasible ones (never computed on inf)."""
-    out = np.full(C.shape[0], np.inf)
-    if feasible.any():
-        out[feasible] = objective_values(C[feasible], obj)
-    return out
 
 
 def _run_blocks(tasks: list[tuple], jobs: int, backend: str, progress=None) -> list[dict]:
@@ -507,64 +381,3 @@ METRIC_COLUMNS = (
     "diverged_at",
     "saturated_share",
 )
-
-
-# ----------------------------------------------------------------------------- validation
-
-
-def clopper_pearson(k: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
-    """Two-sided exact (Clopper–Pearson) interval of a binomial proportion k/n.
-
-    Equals ``scipy.stats.binomtest(k, n).proportion_ci(confidence, method="exact")``
-    (tested). The one-sided upper bound at confidence c is the two-sided upper end at
-    2c − 1 (:func:`exceedance_bound`).
-    """
-    from scipy.stats import beta
-
-    if not (0 <= k <= n and n >= 1):
-        raise LinterpError(f"k must be in [0, n] and n >= 1; got k={k}, n={n}", param="k")
-    if not 0 < confidence < 1:
-        raise LinterpError(f"confidence must be in (0, 1); got {confidence!r}", param="confidence")
-    a = 1.0 - confidence
-    low = 0.0 if k == 0 else float(beta.ppf(a / 2, k, n - k + 1))
-    high = 1.0 if k == n else float(beta.ppf(1 - a / 2, k + 1, n - k))
-    return low, high
-
-
-def exceedance_bound(k: int, n: int, confidence: float = 0.95) -> float:
-    """One-sided upper bound U with P(p <= U) >= confidence for k exceedances in n fresh
-    scenarios (Clopper–Pearson; with k = 0 it is 1 − (1 − confidence)^(1/n), the scenario
-    approach's bound of Calafiore & Campi for a zero-violation validation)."""
-    if not 0.5 < confidence < 1:
-        raise LinterpError(
-            f"confidence must be in (0.5, 1); got {confidence!r}", param="confidence"
-        )
-    return clopper_pearson(k, n, 2 * confidence - 1)[1]
-
-
-def validation_summary(
-    costs: np.ndarray, diverged: np.ndarray, threshold: float, confidence: float
-) -> dict:
-    """Cost distribution, divergences and the exceedance bound of one gain vector."""
-    costs = np.asarray(costs, dtype=float)
-    n = costs.size
-    k = int((~(costs <= threshold)).sum())  # inf (diverged, never reached) exceeds
-    fin = costs[np.isfinite(costs)]
-
-    def q(level):  # "higher": an observed cost (diverged runs are +inf and sort last)
-        return float(np.quantile(costs, level, method="higher"))
-
-    return {
-        "n_scenarios": n,
-        "diverged": int(np.asarray(diverged).sum()),
-        "infinite_cost": int(n - fin.size),
-        "median": q(0.5),
-        "p95": q(0.95),
-        "max": float(costs.max()),
-        "mean_finite": float(fin.mean()) if fin.size else float("inf"),
-        "threshold": float(threshold),
-        "exceedances": k,
-        "exceedance_rate": k / n,
-        "confidence": float(confidence),
-        "exceedance_upper_bound": exceedance_bound(k, n, confidence),
-    }

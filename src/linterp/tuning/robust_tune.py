@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import LinterpError
 from ..io.names import robust_table
 from ..io.results import write_frame, write_history
-from .robust import Objective, cost_column, robust_objective
+from .objectives import Objective, cost_column, robust_objective
 from .search import history_columns, history_meta, search_set
 from .spec import RunSpec
 

@@ -21,15 +21,10 @@ from ..io.names import history_path
 from ..io.results import write_history, write_tune
 from ..io.tables import stream_history
 from .montecarlo import TuneResult
+from .objectives import cost_column, parse_objective, robust_objective
 from .optimize import Trace, method_seed, optimise, search_space
 from .plan import ChunkPlan
-from .robust import (
-    RobustResult,
-    cost_column,
-    evaluate,
-    parse_objective,
-    robust_objective,
-)
+from .robust import RobustResult, evaluate
 from .sampling import _kernel_threads, draw_rows, run_chunk
 from .spec import RunSpec
 

@@ -2,7 +2,7 @@
 
 The scenarios come from the scenario set's validation stream, never used in tuning
 (:mod:`linterp.scenario.sets`); the evaluation is :func:`linterp.tuning.robust.evaluate`
-and the summary :func:`linterp.tuning.robust.validation_summary` (cost distribution,
+and the summary :func:`linterp.tuning.statistics.validation_summary` (cost distribution,
 divergences, Clopper–Pearson bound on P(cost > threshold)). docs/robust-tuning.md.
 """
 
@@ -19,14 +19,9 @@ from ..io.names import check_label
 from ..io.results import family_of, read_tune
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
-from .robust import (
-    METRIC_COLUMNS,
-    check_run,
-    check_scenario_memory,
-    cost_column,
-    evaluate,
-    validation_summary,
-)
+from .objectives import cost_column
+from .robust import METRIC_COLUMNS, check_run, check_scenario_memory, evaluate
+from .statistics import validation_summary
 
 __all__ = ["validate_gains"]
 

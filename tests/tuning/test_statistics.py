@@ -7,7 +7,7 @@ import pytest
 from scipy.stats import binomtest
 
 from linterp.errors import LinterpError
-from linterp.tuning.robust import clopper_pearson, exceedance_bound, validation_summary
+from linterp.tuning.statistics import clopper_pearson, exceedance_bound, validation_summary
 
 
 @pytest.mark.parametrize("n", [1, 7, 100, 1000])

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from linterp.errors import LinterpError
-from linterp.tuning.robust import cvar, objective_values, parse_objective, robust_objective
+from linterp.tuning.objectives import cvar, objective_values, parse_objective, robust_objective
 
 # two candidates, five scenarios
 C = np.array([[1.0, 2.0, 3.0, 4.0, 10.0], [5.0, 5.0, 5.0, 5.0, 5.0]])
