@@ -195,3 +195,46 @@ def test_the_summary_counts_the_memory_of_running_loky_workers(tmp_path):
     workers = meta["peak_memory_mb"]["children"]
     assert workers > 20, meta["peak_memory_mb"]  # a worker imports numpy and linterp
     assert f"(workers {workers:.0f} MB)" in res.stdout
+
+
+def test_a_failing_chunk_of_robust_tuning_is_the_one_line_of_tune(tmp_path, capsys):
+    """Robust tuning dispatches its blocks through map_chunks, as tune does: a block that
+    raises (sims 8.. of this family) stops the run with tune's one line, exit code 1, no
+    traceback and no table."""
+    import dataclasses
+
+    import typer
+    from custom_family import FAILS_LATE
+    from helpers import SHORT, TABLE1
+
+    from linterp.api import robust_tune
+    from linterp.api.tuning import _run_one
+    from linterp.cli.tune import run_guard
+    from linterp.scenario.config import load_config
+    from linterp.tuning.runs import plan_run_files
+    from linterp.tuning.spec import resolve_run
+
+    # robust tuning searches the family's box even for the paper's random draws
+    fails_late = dataclasses.replace(FAILS_LATE, ranges={"k_draw": (0.0, 16.0)})
+    lines = {}
+    cfg = load_config(TABLE1, SHORT)
+    spec = resolve_run(cfg, 0, n=16, jobs=1, chunk_size=4, controller=FAILS_LATE)
+    files = plan_run_files(spec, tmp_path / "tune", resume=False)
+    for name, run in {
+        "tune": lambda: _run_one(files, tmp_path / "tune", None, None),
+        "robust": lambda: robust_tune(p=0, scenario_set=str(_tiny_set(tmp_path)), n=16,
+                                      n_scenarios=2, controller=fails_late, jobs=1,
+                                      chunk_size=4, backend="sequential", config=TABLE1,
+                                      sets=SHORT, out=tmp_path / "robust"),
+    }.items():  # fmt: skip
+        with pytest.raises(typer.Exit) as exit_:
+            with run_guard():  # what both commands do around their runs
+                run()
+        err = capsys.readouterr().err
+        assert exit_.value.exit_code == 1, name
+        assert "Traceback" not in err and err.count("\n") == 1, err
+        lines[name] = err
+    head = "error: chunk 2 (sims 8..11) failed: LinterpError: this family fails for sims >= 8; no table written"
+    assert lines["tune"].startswith(head + ", 2 finished chunks kept in "), lines["tune"]
+    assert lines["robust"] == head + "\n"
+    assert not list((tmp_path / "robust").glob("*.parquet"))

@@ -97,6 +97,32 @@ def test_cli_dask_run_writes_the_same_table_as_loky(tmp_path, cluster):
     assert not (tmp_path / "dask" / "tune_li_lsq_p1").exists()  # checkpoint removed once written
 
 
+@pytest.mark.parametrize("backend", ["loky", "threads", "dask"])
+def test_robust_evaluation_gives_the_same_bits_on_every_backend(backend, request):
+    """Robust tuning's blocks go through map_chunks: its backends, Dask included, and
+    the chunking change no bit of the cost matrix."""
+    import dataclasses as dc
+
+    from linterp.scenario.config import load_config
+    from linterp.scenario.sets import load_scenario_set
+    from linterp.tuning import draw
+    from linterp.tuning.robust import evaluate
+
+    cfg = load_config(TABLE1, [])
+    sset = load_scenario_set("robust")
+    sset = dc.replace(sset, n_steps=int(round(3.0 / sset.Ts)))
+    draws = draw(resolve_run(cfg, 1, n=5, seed=4))
+    kw = dict(n_scenarios=3, seed=1)
+    one = evaluate(sset, "li", 1, draws, cfg, backend="sequential", **kw)
+    scheduler = request.getfixturevalue("cluster") if backend == "dask" else None
+    many = evaluate(sset, "li", 1, draws, cfg, backend=backend, jobs=2, chunk_size=2,
+                    scheduler=scheduler, **kw)  # fmt: skip
+    assert list(one.columns) == list(many.columns)
+    for name, col in one.columns.items():
+        col, other = np.asarray(col), np.asarray(many.columns[name])
+        assert col.dtype == other.dtype and col.tobytes() == other.tobytes(), name
+
+
 # ---- failures --------------------------------------------------------------------------
 @pytest.mark.parametrize("backend", ["loky", "threads", "dask"])
 def test_a_raising_chunk_is_named_with_its_reason(cfg, request, backend):

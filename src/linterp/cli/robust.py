@@ -36,7 +36,7 @@ from ._options import (
     VLawOpt,
     value,
 )
-from .tune import bars
+from .tune import bars, run_guard
 
 __all__ = ["robust", "validate"]
 
@@ -127,14 +127,15 @@ def robust(
     """Robust tuning: every candidate on S scenarios of a scenario set, three tables per p."""
     from ..api import robust_tune
 
-    robust_tune(p=p, scenario_set=scenario_set, n=n, n_scenarios=n_scenarios,
-                objective=objective, cost=cost, reach_distance=reach_distance,
-                antiwindup=antiwindup, max_saturated_share=max_saturated_share,
-                method=method.value, roots=value(roots), complex_pair=complex_pair, seed=seed,
-                config=config, sets=sets or (), out=out, v_law=value(v_law),
-                controller=value(controller), jobs=jobs, chunk_size=chunk_size,
-                backend=backend.value, overwrite=overwrite, progress=bars(quiet),
-                on_result=lambda r: typer.echo(robust_summary(r)))  # fmt: skip
+    with run_guard():  # a failed chunk: one line, as in tune
+        robust_tune(p=p, scenario_set=scenario_set, n=n, n_scenarios=n_scenarios,
+                    objective=objective, cost=cost, reach_distance=reach_distance,
+                    antiwindup=antiwindup, max_saturated_share=max_saturated_share,
+                    method=method.value, roots=value(roots), complex_pair=complex_pair,
+                    seed=seed, config=config, sets=sets or (), out=out, v_law=value(v_law),
+                    controller=value(controller), jobs=jobs, chunk_size=chunk_size,
+                    backend=backend.value, overwrite=overwrite, progress=bars(quiet),
+                    on_result=lambda r: typer.echo(robust_summary(r)))  # fmt: skip
 
 
 def _validate_text(s: dict, path: Path) -> str:

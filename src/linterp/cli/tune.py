@@ -68,7 +68,8 @@ def _resume_command() -> str:
 @contextlib.contextmanager
 def run_guard():
     """Ctrl-C or a failed chunk: say which finished chunks were kept and how to go on
-    (the api attaches the stopped p's files to the exception as ``run_files``)."""
+    (the api attaches the stopped p's files to the exception as ``run_files``; a run
+    without checkpoints, as robust tuning, keeps none)."""
     from ..errors import WriteFailed
     from ..tuning.backends import ChunkFailed
 
@@ -76,6 +77,9 @@ def run_guard():
         yield
     except (WriteFailed, KeyboardInterrupt, ChunkFailed) as exc:
         files = getattr(exc, "run_files", None)
+        if files is None and isinstance(exc, ChunkFailed):  # a run without checkpoints
+            typer.echo(f"error: {' '.join(str(exc).split())}; no table written", err=True)
+            raise typer.Exit(code=1) from None
         if files is None:  # before any run: the command's usual one line
             raise
         typer.echo(_stopped(exc, files), err=True)

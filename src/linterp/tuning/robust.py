@@ -37,7 +37,7 @@ from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Pioneer
 from ..scenario.config import config_from_dict
 from ..scenario.sets import TUNING_STREAM, ScenarioSet
-from .backends import BACKENDS, quiet_resource_tracker
+from .backends import check_backend, map_chunks
 from .objectives import cost_column, parse_objective, robust_objective
 
 __all__ = [
@@ -172,13 +172,19 @@ def build_candidates(controller: str, p: int, draws: np.ndarray, cfg, v_law: str
     build_options = {"v_law": v_law, "theta_ref0": cfg.get("controller.theta_ref0")}
     ctrl = fam.build(np.asarray(draws, dtype=float), p, cfg.get("simulation.Ts"), build_options)
     if options:
-        if fam.name != "li":
-            raise LinterpError(
-                f"anti-windup options apply to the li controller only; got {controller!r}",
-                param="antiwindup",
-            )
+        _check_options(controller, options)
         ctrl = dataclasses.replace(ctrl, **options)
     return ctrl
+
+
+def _check_options(controller, options: dict | None) -> None:
+    """Anti-windup options are the LI controller's: refused for another, before any work
+    (:func:`build_candidates` says the same on a worker)."""
+    if options and family(controller).name != "li":
+        raise LinterpError(
+            f"anti-windup options apply to the li controller only; got {controller!r}",
+            param="antiwindup",
+        )
 
 
 def _block_task(sset, scenarios, controller, p, draws, config_dict, v_law, options, reach):
@@ -249,25 +255,30 @@ class RobustResult:
         return df
 
 
-def _run_blocks(tasks: list[tuple], jobs: int, backend: str, progress=None) -> list[dict]:
-    """The blocks' results in order, here or on joblib's workers; ``progress(k)`` hears
-    the candidates done so far as the blocks finish."""
-    if jobs == 1 or len(tasks) == 1 or backend == "sequential":
-        results = (_block_task(*t) for t in tasks)
-    else:
-        from joblib import Parallel, delayed
-
-        if backend == "loky":
-            quiet_resource_tracker()
-        run = Parallel(n_jobs=jobs, backend=BACKENDS[backend], return_as="generator")
-        results = run(delayed(_block_task)(*t) for t in tasks)
-    parts, done = [], 0
-    for task, part in zip(tasks, results, strict=True):
-        parts.append(part)
-        done += len(task[4])  # the block's candidates
-        if progress is not None:
-            progress(done)
-    return parts
+def _run_blocks(tasks: list[tuple], jobs: int, backend: str, progress=None,
+                scheduler: str | None = None) -> list[dict]:  # fmt: skip
+    """The blocks' results in order, through :func:`~linterp.tuning.backends.map_chunks`
+    (here, or on its workers: a failing block is a one-line :class:`~linterp.tuning.
+    backends.ChunkFailed` naming its candidates); ``progress(k)`` hears the candidates of
+    the finished leading blocks, in order, whatever order the workers finish them in."""
+    if (jobs == 1 or len(tasks) == 1) and backend != "dask":
+        backend = "sequential"  # no pool to start for one worker
+    chunks, first = [], 0
+    for i, task in enumerate(tasks):
+        count = len(task[4])  # the block's candidates
+        chunks.append((i, f"sims {first}..{first + count - 1}", task))
+        first += count
+    parts: dict[int, dict] = {}
+    ready = done = 0
+    for i, part in map_chunks(_block_task, chunks, backend=backend, jobs=jobs,
+                              scheduler=scheduler):  # fmt: skip
+        parts[i] = part
+        while ready in parts:  # every block up to ``ready`` has finished
+            done += len(tasks[ready][4])
+            ready += 1
+            if progress is not None:
+                progress(done)
+    return [parts[i] for i in range(len(tasks))]
 
 
 def evaluate(
@@ -288,9 +299,11 @@ def evaluate(
     options: dict | None = None,
     draw_columns: list | None = None,
     progress=None,
+    scheduler: str | None = None,
 ) -> RobustResult:
     """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``; chunked over
-    candidates (``chunk_size`` candidates per task); identical for any chunking and jobs.
+    candidates (``chunk_size`` candidates per task); identical for any chunking, jobs and
+    backend (``dask`` with the ``scheduler`` tcp://HOST:PORT of a Dask cluster).
     ``progress(k)``, if given, hears the candidates done so far as the chunks finish."""
     import time
 
@@ -300,7 +313,8 @@ def evaluate(
             param="cfg",
         )
 
-    check_run(jobs, backend, chunk_size, reach_distance)
+    check_run(jobs, backend, chunk_size, reach_distance, scheduler)
+    _check_options(controller, options)
     draws = np.atleast_2d(np.asarray(draws, dtype=float))
     n = draws.shape[0]
     check_scenario_memory(sset, n, n_scenarios)
@@ -310,7 +324,7 @@ def evaluate(
     chunk = chunk_size or max(1, 2048 // n_scenarios)
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
              for a in range(0, n, chunk)]  # fmt: skip
-    parts = _run_blocks(tasks, jobs, backend, progress)
+    parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
     gains = [k for k in parts[0] if k not in METRIC_COLUMNS]
     long = {
@@ -353,19 +367,22 @@ def check_scenario_memory(sset: ScenarioSet, n: int, n_scenarios: int, available
     return need
 
 
-def check_run(jobs, backend, chunk_size, reach_distance) -> None:
-    """How a robust evaluation is split, and its reach distance: checked before any work."""
+def check_run(jobs, backend, chunk_size, reach_distance, scheduler: str | None = None) -> None:
+    """How a robust evaluation is split, and its reach distance: checked before any work
+    (``dask`` only with a ``scheduler``, checked as :func:`~linterp.tuning.backends.
+    check_backend` checks it)."""
     if not (np.isfinite(reach_distance) and reach_distance > 0):
         raise LinterpError(
             f"reach_distance must be > 0 m; got {reach_distance!r}", param="reach_distance"
         )
     if isinstance(jobs, bool) or not isinstance(jobs, int | np.integer) or jobs < 1:
         raise LinterpError(f"jobs must be an integer >= 1; got {jobs!r}", param="jobs")
-    if backend not in ("loky", "threads", "sequential"):
+    if backend not in ("loky", "threads", "sequential") and not (backend == "dask" and scheduler):
         raise LinterpError(
             f"backend must be loky, threads or sequential for robust tuning; got {backend!r}",
             param="backend",
         )
+    check_backend(backend, int(jobs), scheduler)
     if chunk_size is not None and (isinstance(chunk_size, bool) or chunk_size < 1):
         raise LinterpError(
             f"chunk_size must be an integer >= 1; got {chunk_size!r}", param="chunk_size"

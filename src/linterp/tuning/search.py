@@ -87,7 +87,7 @@ class SetEvaluator:
         res = evaluate(
             self.sset, spec.family, spec.p, draws, spec.config, n_scenarios=self.S,
             seed=spec.seed, jobs=spec.jobs, backend=spec.backend, v_law=spec.v_law,
-            draw_columns=spec.draw_columns, progress=tell, **self.kw,
+            draw_columns=spec.draw_columns, progress=tell, scheduler=spec.scheduler, **self.kw,
         )  # fmt: skip
         self.done += res.n
         self.results.append(res)
