@@ -215,3 +215,23 @@ def test_failed_write_is_one_error_and_leaves_nothing(tmp_path):
             tmp.write_bytes(b"half")
             raise OSError(28, "No space left on device")
     assert target.read_bytes() == b"old" and sorted(tmp_path.iterdir()) == [target]
+
+
+def test_experiment_file_names_never_overlap_under_their_globs():
+    from fnmatch import fnmatch
+
+    from linterp.io import names
+
+    runs = [names.experiment_run(e, lab) for e in ("square", "circles") for lab in ("C1", "C5")]
+    assert runs[0] == "square_C1.parquet"
+    seeded = [names.experiment_metrics("disturbance"), names.experiment_band("disturbance")]
+    assert seeded == ["disturbance_metrics.parquet", "disturbance_band.parquet"]
+    everything = runs + seeded + [names.experiment_figure_name("square")]
+    assert [f for f in everything if fnmatch(f, names.experiment_runs_glob("square"))] == runs[:2]
+    assert [f for f in everything if fnmatch(f, names.experiment_runs_glob())] == runs
+    assert not fnmatch(
+        names.experiment_run("square", "C2"), names.experiment_runs_glob(labels="C1")
+    )
+    assert names.experiment_figure_name("circles", "svg") == "circles.svg"
+    assert fnmatch(names.single_circle_dir(1.5), names.single_circle_glob())
+    assert names.single_circle_dir(2.0) == "circle-r2"

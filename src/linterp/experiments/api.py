@@ -93,11 +93,12 @@ def run_experiments(
 
 
 def _run_separate_circles(base, cfg, specs, out_dir: Path, variant: str, log) -> None:
+    from ..io.names import single_circle_dir
     from ..report.experiments import write_summary
     from .windows import single_circle_scenarios
 
     for r, scen in single_circle_scenarios(base, cfg):
-        d = out_dir / f"circle-r{r:g}"
+        d = out_dir / single_circle_dir(r)
         d.mkdir(parents=True, exist_ok=True)
         _run_and_print(scen, specs, d, variant, log)
         log(f"wrote {write_summary(d, experiments=('circles',))}")

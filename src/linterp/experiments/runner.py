@@ -38,7 +38,7 @@ from ..core.controllers import LinearInterpolation
 from ..core.engine import SimulationResult
 from ..core.gains import gains_from_roots
 from ..errors import LinterpError
-from ..io.names import tune_filename
+from ..io.names import experiment_band, experiment_metrics, experiment_run, tune_filename
 from ..io.results import best_from_tuning, write_frame
 from ..plants import Pioneer
 from ..report.experiments import LABELS, plot_experiment
@@ -261,14 +261,14 @@ def run_experiment(
     if scen.batch is not None:
         rep = _representative({k: r.metrics()["cost"] for k, r in results.items()})
         frame, meta = _metrics_frame(scen, specs, results, rep)
-        files.append(write_frame(frame, meta, out / f"{scen.name}_metrics.parquet"))
+        files.append(write_frame(frame, meta, out / experiment_metrics(scen.name)))
         band, bmeta = _band_frame(scen, specs, results)
-        files.append(write_frame(band, bmeta, out / f"{scen.name}_band.parquet"))
+        files.append(write_frame(band, bmeta, out / experiment_band(scen.name)))
     run = 0 if rep is None else rep
     for spec in specs:
         r = results[spec.label]
         df = _time_series(r, run, scen.segment)
-        target = out / f"{scen.name}_{spec.label}.parquet"
+        target = out / experiment_run(scen.name, spec.label)
         meta = _run_meta(scen, spec, r, run) | {"variant": variant}
         files.append(write_frame(df, meta, target))
     fig = plot_experiment(out, scen.name, [s.label for s in specs])

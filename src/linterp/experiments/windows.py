@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+from ..io.names import single_circle_dir
 from ..report.experiments import write_summary as write_experiment_summary
 from ..report.windows import LABELS
 from ..scenario.config import load_config
@@ -49,7 +50,7 @@ def run_single_circles(results_dir: str | Path, out_root: str | Path, config="co
     specs = resolve_specs(cfg, list(LABELS), results_dir)
     out = []
     for r, scen in single_circle_scenarios(base, cfg, radii):
-        d = Path(out_root) / f"circle-r{r:g}"
+        d = Path(out_root) / single_circle_dir(r)
         d.mkdir(parents=True, exist_ok=True)
         run_experiment(scen, specs, d)
         write_experiment_summary(d, experiments=("circles",))

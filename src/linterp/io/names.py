@@ -11,6 +11,12 @@ Robust tuning writes three tables per p, ``tune_{set}_{controller}_p{p}[_{antiwi
 ``validate_{label}.parquet`` and ``.json``. A run's checkpoint lives in the directory
 named after its table without the suffix (``tune_li_lsq_p2/``): ``manifest.json`` and
 ``part-NNNNN.parquet``.
+
+A Sec. 5 experiment writes, per controller label, ``{experiment}_{label}.parquet``
+(``square_C1.parquet``), for the disturbance seeds ``{experiment}_metrics.parquet`` and
+``{experiment}_band.parquet``, its figure ``{experiment}.png`` and, over every experiment
+of a directory, ``summary.md``; each circle run alone goes to ``circle-r{r}/``. The robust
+summary is ``summary.md`` too, beside ``robust_validation.png``.
 """
 
 from __future__ import annotations
@@ -22,14 +28,22 @@ from pathlib import Path
 from ..errors import LinterpError
 
 __all__ = [
+    "EXPERIMENT_SUMMARY",
     "MANIFEST",
     "NAME_MAX",
     "ROBUST_STEMS",
     "ROBUST_TABLES",
     "TUNE_RE",
     "antiwindup_tag",
+    "ROBUST_SUMMARY",
+    "ROBUST_VALIDATION_FIGURE",
     "check_label",
     "checkpoint_dir",
+    "experiment_band",
+    "experiment_figure_name",
+    "experiment_metrics",
+    "experiment_run",
+    "experiment_runs_glob",
     "find_tune_files",
     "history_path",
     "history_paths",
@@ -39,6 +53,8 @@ __all__ = [
     "robust_stem",
     "robust_table",
     "search_stem",
+    "single_circle_dir",
+    "single_circle_glob",
     "tune_filename",
     "tune_tag",
     "validation_glob",
@@ -52,6 +68,10 @@ ROBUST_TABLES = ("matrix", "candidates", "history")
 # the controllers of the Sec. 5 experiments, as robust tuning names them
 ROBUST_STEMS = ("li_p0", "li_p1", "li_p2", "vfo_p0", "kanayama_p0")
 MANIFEST = "manifest.json"
+# the summaries read back from the files of a directory, and the robust report's figure
+EXPERIMENT_SUMMARY = "summary.md"
+ROBUST_SUMMARY = "summary.md"
+ROBUST_VALIDATION_FIGURE = "robust_validation.png"
 # the longest file name most file systems allow (ext4, xfs, btrfs, tmpfs: 255 bytes)
 NAME_MAX = 255
 
@@ -182,3 +202,39 @@ def checkpoint_dir(table: str | Path) -> Path:
 def part_name(index: int) -> str:
     """The file of checkpoint part ``index``: ``part-NNNNN.parquet``."""
     return f"part-{index:05d}.parquet"
+
+
+def experiment_run(experiment: str, label: str) -> str:
+    """``{experiment}_{label}.parquet``: one controller's time series (``square_C1.parquet``)."""
+    return f"{experiment}_{label}.parquet"
+
+
+def experiment_runs_glob(experiment: str = "*", labels: str = "C*") -> str:
+    """The glob of an experiment's per-controller files (``circles_C*.parquet``); the
+    defaults match every experiment's."""
+    return experiment_run(experiment, labels)
+
+
+def experiment_metrics(experiment: str) -> str:
+    """``{experiment}_metrics.parquet``: one row per (controller, seed) of a seeded run."""
+    return f"{experiment}_metrics.parquet"
+
+
+def experiment_band(experiment: str) -> str:
+    """``{experiment}_band.parquet``: the seeds' quantiles over time, for the figure."""
+    return f"{experiment}_band.parquet"
+
+
+def experiment_figure_name(experiment: str, fmt: str = "png") -> str:
+    """``{experiment}.{fmt}``: the figure of one experiment (png, svg or pdf)."""
+    return f"{experiment}.{fmt}"
+
+
+def single_circle_dir(radius: float) -> str:
+    """``circle-r{r}``: the directory of one Sec. 5.3 circle run alone (``circle-r1.5``)."""
+    return f"circle-r{radius:g}"
+
+
+def single_circle_glob() -> str:
+    """The glob of every :func:`single_circle_dir` in a directory."""
+    return "circle-r*"

@@ -13,6 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path
+from ..io.names import (
+    EXPERIMENT_SUMMARY,
+    experiment_band,
+    experiment_figure_name,
+    experiment_metrics,
+    experiment_run,
+    experiment_runs_glob,
+)
 from ..io.results import read_frame
 from ..scenario.sec5 import EXPERIMENTS
 from .plots import pyplot, save_figure
@@ -96,7 +104,7 @@ def _single_run_panels(ax, out: Path, name: str, labels: list[str]) -> dict:
     a, b, c, d, e, f = ax
     meta: dict = {}
     for lab in labels:
-        df, meta = read_frame(out / f"{name}_{lab}.parquet")
+        df, meta = read_frame(out / experiment_run(name, lab))
         df, k = _stop(df, meta)
         st = style(lab)
         leg = meta.get("legend", lab)
@@ -131,12 +139,12 @@ def _seeded_panels(ax, out: Path, name: str, labels: list[str]) -> dict:
     """The disturbance experiment over all its seeds: medians with a band, and a box of
     the final costs per controller (not one representative seed)."""
     a, b, c, d, e, f = ax
-    band, bmeta = read_frame(out / f"{name}_band.parquet")
-    metrics, _ = read_frame(out / f"{name}_metrics.parquet")
+    band, bmeta = read_frame(out / experiment_band(name))
+    metrics, _ = read_frame(out / experiment_metrics(name))
     meta: dict = {}
     boxes, names = [], []
     for lab in labels:
-        _, meta = read_frame(out / f"{name}_{lab}.parquet")
+        _, meta = read_frame(out / experiment_run(name, lab))
         st = style(lab)
         q = {k: g.sort_values("t") for k, g in band[band["controller"] == lab].groupby("quantity")}
         t = q["x"]["t"].to_numpy()
@@ -174,10 +182,10 @@ def experiment_figure(out_dir: str | Path, name: str, labels: list[str]):
     out = Path(out_dir)
     fig, ax = plt.subplots(3, 2, figsize=(11, 12.5))
     a, b, c, d, e, f = ax.ravel()
-    seeded = (out / f"{name}_band.parquet").is_file()
+    seeded = (out / experiment_band(name)).is_file()
     panels = _seeded_panels if seeded else _single_run_panels
     meta = panels(ax.ravel(), out, name, labels)
-    ref, _ = read_frame(out / f"{name}_{labels[0]}.parquet")
+    ref, _ = read_frame(out / experiment_run(name, labels[0]))
     a.plot(ref["x_ref"], ref["y_ref"], label="reference", **REFERENCE_STYLE)
     a.plot(ref["x_ref"].iloc[0], ref["y_ref"].iloc[0], "ko", ms=4, zorder=11)
     note = " (seeds)" if seeded else ""
@@ -216,7 +224,7 @@ def experiment_figure(out_dir: str | Path, name: str, labels: list[str]):
 def plot_experiment(out_dir: str | Path, name: str, labels: list[str], fmt: str = "png") -> Path:
     """Write :func:`experiment_figure` as ``{name}.{fmt}`` (png, svg or pdf)."""
     fig = experiment_figure(out_dir, name, labels)
-    return save_figure(fig, Path(out_dir) / f"{name}.{fmt}", dpi=110)
+    return save_figure(fig, Path(out_dir) / experiment_figure_name(name, fmt), dpi=110)
 
 
 def _fmt(v: float) -> str:
@@ -229,7 +237,7 @@ def _experiment_rows(out: Path, name: str) -> tuple[list[dict], dict]:
     """Per-controller numbers of one experiment, read from its Parquet files."""
     rows = []
     extra = {}
-    files = sorted(out.glob(f"{name}_C*.parquet"))
+    files = sorted(out.glob(experiment_runs_glob(name)))
     for f in files:
         df, meta = read_frame(f)
         Ts = float(meta.get("Ts", df["t"].iloc[1] - df["t"].iloc[0]))
@@ -248,7 +256,7 @@ def _experiment_rows(out: Path, name: str) -> tuple[list[dict], dict]:
                 for r in sorted(df["segment"].unique())
             }
         rows.append(row)
-    mpath = out / f"{name}_metrics.parquet"
+    mpath = out / experiment_metrics(name)
     if mpath.is_file():
         mdf, mmeta = read_frame(mpath)
         extra = {"metrics": mdf, "meta": mmeta}
@@ -422,7 +430,7 @@ def _experiment_section(name: str, rows: list[dict], extra: dict):
         lines += [f"Paper's claims here ({what}):", ""]
         lines += [f"- {c}" for c in claims]
         lines.append("")
-    lines += [f"![{name}]({name}.png)", ""]
+    lines += [f"![{name}]({experiment_figure_name(name)})", ""]
     return lines, costs, what, claims
 
 
@@ -474,7 +482,7 @@ def write_summary(out_dir: str | Path, experiments=EXPERIMENTS) -> Path:
     lines += body
     if verdicts:
         lines += ["## All claims", ""] + verdicts + [""]
-    target = out / "summary.md"
+    target = out / EXPERIMENT_SUMMARY
     with atomic_path(target) as tmp:
         tmp.write_text("\n".join(lines), encoding="utf-8")
     return target

@@ -15,7 +15,15 @@ import numpy as np
 
 from .._files import atomic_path
 from ..errors import LinterpError
-from ..io.names import robust_candidates_glob, tune_filename, validation_glob
+from ..io.names import (
+    ROBUST_SUMMARY,
+    ROBUST_VALIDATION_FIGURE,
+    experiment_runs_glob,
+    robust_candidates_glob,
+    single_circle_glob,
+    tune_filename,
+    validation_glob,
+)
 from ..io.results import read_tune, write_frame
 from .plots import pyplot, save_figure
 from .windows import windows_markdown
@@ -186,7 +194,7 @@ def robust_section(directory: str | Path, out: str | Path | None = None, level: 
         )
         lines += ["", *_validation_table(vals), ""]
         if out is not None and any(p[1] in vals and p[2] in vals for p in _PAIRS):
-            fig = plot_validation(vals, Path(out) / "robust_validation.png")
+            fig = plot_validation(vals, Path(out) / ROBUST_VALIDATION_FIGURE)
             lines += [f"![validation costs]({fig.name})", ""]
     lines += _experiments_part(directory, level)
     return "\n".join(lines) + "\n"
@@ -199,9 +207,9 @@ def _experiments_part(directory: Path, level: str) -> list[str]:
         "Table 1 gains": directory.parent / "experiments",
         "robust gains": directory / "experiments",
     }
-    if not all(any(d.glob("*_C1.parquet")) for d in dirs.values() if d.is_dir()) or not all(
-        d.is_dir() for d in dirs.values()
-    ):
+    if not all(
+        any(d.glob(experiment_runs_glob(labels="C1"))) for d in dirs.values() if d.is_dir()
+    ) or not all(d.is_dir() for d in dirs.values()):
         return []
     text = windows_markdown(dirs).replace("### ", level + "## ")
     lines = [
@@ -211,10 +219,12 @@ def _experiments_part(directory: Path, level: str) -> list[str]:
     ]
     single = directory / "single-circles"
     for r in (
-        sorted(p.name for p in (single / "robust").glob("circle-r*")) if single.is_dir() else []
+        sorted(p.name for p in (single / "robust").glob(single_circle_glob()))
+        if single.is_dir()
+        else []
     ):
         pair = {"Table 1 gains": single / "table1" / r, "robust gains": single / "robust" / r}
-        if all(any(d.glob("circles_C*.parquet")) for d in pair.values()):
+        if all(any(d.glob(experiment_runs_glob("circles"))) for d in pair.values()):
             head = f"{level}# {r.replace('circle-r', 'Circle r = ')} m in its own run (robot at rest at the origin)"
             lines += [
                 head,
@@ -234,7 +244,7 @@ def write_summary(directory: str | Path) -> Path:
         raise LinterpError(
             f"directory '{directory}' holds no robust tuning or validation files", param="directory"
         )
-    target = directory / "summary.md"
+    target = directory / ROBUST_SUMMARY
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return target

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import LinterpError
+from ..io.names import experiment_run, experiment_runs_glob
 
 __all__ = ["window_rows", "claim_verdicts", "windows_markdown", "LABELS", "EXPERIMENTS"]
 
@@ -36,12 +37,12 @@ def _errors(directory: Path, name: str) -> dict[str, np.ndarray]:
 
     out = {}
     for lab in LABELS:
-        f = directory / f"{name}_{lab}.parquet"
+        f = directory / experiment_run(name, lab)
         if f.is_file():
             df = pd.read_parquet(f, columns=["t", "e_x", "e_y"])
             out[lab] = (df["t"].to_numpy(), np.hypot(df["e_x"].to_numpy(), df["e_y"].to_numpy()))
     if not out:
-        raise LinterpError(f"'{directory}' holds no {name}_C*.parquet files")
+        raise LinterpError(f"'{directory}' holds no {experiment_runs_glob(name)} files")
     return out
 
 
@@ -100,7 +101,7 @@ def claim_verdicts(directory: str | Path, **kw) -> list[dict]:
     per = {
         n: window_rows(directory, n, **kw)
         for n in EXPERIMENTS
-        if any(Path(directory).glob(f"{n}_C*.parquet"))
+        if any(Path(directory).glob(experiment_runs_glob(n)))
     }
     out = []
     failed = [
@@ -149,11 +150,11 @@ def windows_markdown(dirs: dict[str, str | Path], reach: float = 0.05, follow: f
     lines = [f"Reach: |e| ≤ {reach:g} m; follows: 95 % of the samples after reach within {follow:g} m "
              "and no divergence. Costs: eq. (25) over the window.", ""]  # fmt: skip
     for name in EXPERIMENTS:
-        if not any(any(Path(d).glob(f"{name}_C*.parquet")) for d in dirs.values()):
+        if not any(any(Path(d).glob(experiment_runs_glob(name))) for d in dirs.values()):
             continue
         lines += [f"### {name}", "", "| gains | controller | reached at (s) | |e| after reach: median / 95 % / max (m) | follows | whole | reach | common |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for src, d in dirs.items():
-            if not any(Path(d).glob(f"{name}_C*.parquet")):
+            if not any(Path(d).glob(experiment_runs_glob(name))):
                 continue
             rows = window_rows(d, name, reach, follow)
             for lab, r in rows.items():
