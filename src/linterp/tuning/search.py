@@ -21,15 +21,10 @@ from ..io.names import history_path
 from ..io.results import write_history, write_tune
 from ..io.tables import stream_history
 from .montecarlo import TuneResult
+from .objectives import cost_column, parse_objective, robust_objective
 from .optimize import Trace, method_seed, optimise, search_space
 from .plan import ChunkPlan
-from .robust import (
-    RobustResult,
-    cost_column,
-    evaluate,
-    parse_objective,
-    robust_objective,
-)
+from .robust import RobustResult, evaluate
 from .sampling import _kernel_threads, draw_rows, run_chunk
 from .spec import RunSpec
 
@@ -92,7 +87,7 @@ class SetEvaluator:
         res = evaluate(
             self.sset, spec.family, spec.p, draws, spec.config, n_scenarios=self.S,
             seed=spec.seed, jobs=spec.jobs, backend=spec.backend, v_law=spec.v_law,
-            draw_columns=spec.draw_columns, progress=tell, **self.kw,
+            draw_columns=spec.draw_columns, progress=tell, scheduler=spec.scheduler, **self.kw,
         )  # fmt: skip
         self.done += res.n
         self.results.append(res)
