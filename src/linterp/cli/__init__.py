@@ -1,8 +1,10 @@
 """The ``linterp`` command line: a thin Typer layer over the library.
 
 The commands are listed here, once, and registered explicitly on :data:`app`; each lives
-in its own module as a plain function. pandas, pyarrow, matplotlib and joblib are
-imported inside the commands that need them, so ``linterp --help`` stays fast.
+in its own module as a plain function. numpy and the numerics, pandas, pyarrow,
+matplotlib and joblib are imported inside the commands that need them, and the option
+choices come from the numpy-free :mod:`linterp._choices`, so ``import linterp.cli`` and
+``linterp --help`` load none of them (tests/cli/test_imports.py).
 """
 
 from ._app import app, cli_errors

@@ -13,10 +13,7 @@ from typing import Annotated
 
 import typer
 
-from ..core.controllers import V_LAWS
-from ..core.families import FAMILIES
-from ..tuning.backends import BACKENDS
-from ..tuning.optimize import METHODS, ROOT_BOXES
+from .._choices import BACKENDS, FAMILY_NAMES, METHODS, ROOT_BOXES, V_LAWS
 
 __all__ = [
     "Backend",
@@ -44,7 +41,7 @@ VLaw = Enum("VLaw", {v: v for v in V_LAWS}, type=str)
 Backend = Enum("Backend", {b: b for b in BACKENDS}, type=str)
 # searches and robust tuning run in this process and its local workers
 LocalBackend = Enum("LocalBackend", {b: b for b in BACKENDS if b != "dask"}, type=str)
-Family = Enum("Family", {f: f for f in FAMILIES}, type=str)
+Family = Enum("Family", {f: f for f in FAMILY_NAMES}, type=str)
 Method = Enum("Method", {m: m for m in METHODS}, type=str)
 Roots = Enum("Roots", {b: b for b in ROOT_BOXES}, type=str)
 

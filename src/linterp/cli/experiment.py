@@ -13,8 +13,7 @@ from typing import Annotated
 
 import typer
 
-from ..experiments.api import DEFAULT_EXPERIMENT_CONFIG
-from ..plants import PLANTS
+from .._choices import DEFAULT_EXPERIMENT_CONFIG, PLANTS
 from ._app import SetOpt
 
 __all__ = ["experiment", "DEFAULT_EXPERIMENT_CONFIG", "Plant"]

@@ -16,7 +16,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from ._app import DEFAULT_CONFIG, ConfigOpt, SetOpt
@@ -47,6 +46,8 @@ def _fmt_gains(row, cols) -> str:
 
 def robust_summary(run) -> str:
     """The lines printed for a finished p of robust tuning."""
+    import numpy as np
+
     res, agg, meta, objective = run.result, run.candidates, run.meta, run.objective
     lines = [
         f"robust {res.controller} p={res.p} on scenario set '{res.set_name}': n={res.n} × S={res.n_scenarios} "

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from ..tuning.spec import MAX_P
+from .._choices import MAX_P
 from ._app import DEFAULT_CONFIG, ConfigOpt, SetOpt
 from ._options import Family, VLaw, value
 

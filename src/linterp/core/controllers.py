@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._choices import V_LAWS
 from ..errors import LinterpError
 from .gains import check_Ts, gains_from_roots
 from .trajectories import Reference
@@ -33,7 +34,6 @@ __all__ = [
     "hard_controller",
 ]
 
-V_LAWS = ("paper", "arc", "lsq")
 # Anti-windup modes of LinearInterpolation: our extension, not in the paper (see its docstring).
 ANTIWINDUP = ("none", "conditional", "clamp", "backcalc")
 

@@ -10,11 +10,10 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from .._choices import DEFAULT_EXPERIMENT_CONFIG
 from ..errors import LinterpError
 
 __all__ = ["DEFAULT_EXPERIMENT_CONFIG", "run_experiments"]
-
-DEFAULT_EXPERIMENT_CONFIG = Path("configs/experiments.toml")
 
 
 def _experiment_names(name: str) -> list[str]:

@@ -15,6 +15,7 @@ asked for, since it needs the optional ``mujoco`` package.
 
 from __future__ import annotations
 
+from .._choices import PLANTS
 from ..errors import LinterpError
 from .disturbance import ActuatorDisturbance
 from .kinematic import Kinematic, UncertainKinematic, arc_step
@@ -33,8 +34,7 @@ __all__ = [
     "make_plant",
 ]
 
-# every plant kind a config may name; "mujoco" is built lazily (optional extra)
-PLANTS = ("pioneer", "mobilesim", "kinematic", "mujoco")
+# PLANTS (linterp._choices): every kind a config may name; "mujoco" is built lazily
 _CLASSES = {"kinematic": Kinematic, "pioneer": Pioneer, "mobilesim": MobileSim}
 
 

@@ -22,6 +22,7 @@ import warnings
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from .._choices import BACKENDS
 from ..errors import LinterpError, bad_value
 
 __all__ = [
@@ -35,8 +36,8 @@ __all__ = [
     "worker_versions",
 ]
 
-# name -> joblib backend; "dask" needs a distributed.Client first (see map_chunks)
-BACKENDS = {"loky": "loky", "threads": "threading", "sequential": "sequential", "dask": "dask"}
+# BACKENDS (linterp._choices): name -> joblib backend; "dask" needs a distributed.Client
+# first (see map_chunks)
 
 # How long to wait for a scheduler to answer and for at least one worker to join. A
 # cluster that is not there should fail the run within seconds, not hang it.

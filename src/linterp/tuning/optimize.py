@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._choices import METHODS, OPEN_EPS, ROOT_BOXES
 from ..core.families import ControllerFamily
 from ..errors import LinterpError
 
@@ -60,9 +61,6 @@ __all__ = [
     "told",
 ]
 
-METHODS = ("random", "sobol", "cmaes", "tpe")
-OPEN_EPS = 1e-3
-ROOT_BOXES = {"paper": (0.88, 0.99), "open": (OPEN_EPS, 1.0 - OPEN_EPS)}
 PENALTY = 1e10  # told for an infinite cost; the costs here are at most ~1e5
 _OPT_TAG = 0x6F7074  # "opt"
 _METHOD_KEY = {name: i for i, name in enumerate(METHODS)}

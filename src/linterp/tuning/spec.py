@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..core.controllers import V_LAWS
+from .._choices import MAX_P, V_LAWS
 from ..core.families import ControllerFamily, family
 from ..errors import LinterpError, bad_value
 from ..scenario.config import Config
@@ -22,7 +22,6 @@ from .plan import ChunkPlan, check_count, default_chunk_size
 
 __all__ = ["MAX_N", "MAX_P", "RunSpec", "resolve_run"]
 
-MAX_P = 20  # integrators; the triangular gain system stays well conditioned far beyond
 # simulations per p: the real bound is where the table goes, checked against the machine
 # (in memory: run_tune's check_table_memory; on disk: tuning.stream.check_table_disk, for
 # `linterp tune`); this only keeps the numbers sane
