@@ -37,13 +37,14 @@ atrest:
 	  --set scenario.name=table1-atrest --set 'scenario.description=$(ATREST_DESC)' --quiet --overwrite
 	$(LINTERP) report --results $(RESULTS)/atrest --out $(RESULTS)/atrest/report --no-paper-law
 
-# Performance benchmark of the Table 1 workload (docs/performance.md): prints a table and
-# writes benchmarks/results/bench.json (machine-specific, beside the benchmarks). Several
-# minutes; never part of `make test`.
+# Performance benchmark (docs/performance.md): the compiled closed loop against the scalar
+# C program (benchmarks/table1_scalar.c, cc -O3) and the numpy path, medians of 5 with the
+# load average at each measurement; prints the table, writes benchmarks/results/bench.json
+# (machine-specific, beside the benchmarks) and the table in docs/performance.md. About
+# 15 minutes on 2 cores; never part of `make test`.
 BENCH_OUT ?= benchmarks/results
 bench:
-	PYTHONPATH=src $(PYTHON) benchmarks/bench_table1.py --out $(BENCH_OUT)/bench.json
-	PYTHONPATH=src $(PYTHON) benchmarks/bench_kernel.py --out $(BENCH_OUT)/bench_kernel.json --doc docs/performance-kernel.md
+	PYTHONPATH=src $(PYTHON) benchmarks/bench.py --runs 5 --out $(BENCH_OUT)/bench.json --doc docs/performance.md
 
 # ruff (format and rules, complexity included) and the layer contracts of pyproject.toml
 # Search methods against random search on budget, 20 seeds each (docs/optimisers.md);
