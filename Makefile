@@ -43,8 +43,9 @@ atrest:
 # (machine-specific, beside the benchmarks) and the table in docs/performance.md. About
 # 15 minutes on 2 cores; never part of `make test`.
 BENCH_OUT ?= benchmarks/results
+BENCH_DOC ?= docs/performance.md
 bench:
-	PYTHONPATH=src $(PYTHON) benchmarks/bench.py --runs 5 --out $(BENCH_OUT)/bench.json --doc docs/performance.md
+	PYTHONPATH=src $(PYTHON) benchmarks/bench.py --runs 5 --out $(BENCH_OUT)/bench.json --doc $(BENCH_DOC)
 
 # ruff (format and rules, complexity included) and the layer contracts of pyproject.toml
 # Search methods against random search on budget, 20 seeds each (docs/optimisers.md);
