@@ -33,7 +33,18 @@ from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
 from . import extension
 
-__all__ = ["unsupported", "simulate", "run_costs", "scenario_costs", "BLOCK"]
+__all__ = [
+    "BLOCK",
+    "CompiledController",
+    "closed_loop",
+    "memory_from_state",
+    "pioneer_rows",
+    "run_costs",
+    "scenario_costs",
+    "simulate",
+    "step",
+    "unsupported",
+]
 
 BLOCK = 64  # members per progress piece and thread: the granularity callers cut work into
 _LAW = {"paper": 0, "arc": 1, "lsq": 2}
@@ -303,7 +314,7 @@ def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
     speeds0 = np.stack([sc.speeds0 for sc in scenarios], axis=1)[:, idx]
     state0 = plant.initial_state(pose0, speeds0)
     batch = _Batch(controller, state0, refs, idx, scale, pack, idx, N, Ts, dist_idx=idx)
-    cs0 = _scenario_memory(controller, state0, scenarios, idx, N)
+    cs0 = _scenario_memory(controller, state0, scenarios, idx)
     window = CostWindow(0.0, reach_distance)
     met, div, wstart, *_ = _call(batch, cs0, window, divergence_distance, False, threads)
     return _metrics(met, div, wstart), div, wstart
@@ -315,7 +326,7 @@ def _with_theta(plant: Pioneer, theta: np.ndarray) -> Pioneer:
     return dataclasses.replace(plant, theta_rows=theta)
 
 
-def _scenario_memory(ctrl, state0, scenarios, idx, N) -> np.ndarray:
+def _scenario_memory(ctrl, state0, scenarios, idx) -> np.ndarray:
     """Each member's initial controller memory, from its own scenario's reference."""
     from ..core.trajectories import Reference
 
