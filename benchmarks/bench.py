@@ -472,7 +472,8 @@ def machine_info(cc: str | None) -> dict:
         "python": platform.python_version(),
         "numpy": np.__version__,
         "cc": cc,
-        "extension": getattr(native.extension(), "__file__", None),
+        # the file name only: no machine paths in the committed results
+        "extension": Path(getattr(native.extension(), "__file__", "")).name or None,
         "env": {k: v for k, v in os.environ.items() if k.startswith(("OMP_", "LINTERP_"))},
     }
 
