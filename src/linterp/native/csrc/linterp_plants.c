@@ -21,7 +21,7 @@ void kinematic_step(lt_real s[3], lt_real V, lt_real W, lt_real h)
 }
 
 /* (du, dw) of the dynamic model at (u, w), the accelerations clamped */
-static void pioneer_rhs(const pioneer_params *c, lt_real u, lt_real w, lt_real drive_u,
+LT_HOT_INLINE void pioneer_rhs(const pioneer_params *c, lt_real u, lt_real w, lt_real drive_u,
                         lt_real drive_w, lt_real *du, lt_real *dw)
 {
     lt_real ku = c->c3 * w * w - c->c4 * u + drive_u;
@@ -34,13 +34,60 @@ static void pioneer_rhs(const pioneer_params *c, lt_real u, lt_real w, lt_real d
     *dw = kw;
 }
 
-/* the (x, y) derivative at a stage: u cos psi - a w sin psi, u sin psi + a w cos psi */
-static void pioneer_xy(const pioneer_params *c, lt_real psi, lt_real u, lt_real w,
-                       lt_real *kx, lt_real *ky)
+/* the derivative of (x, y, psi, u, omega) at one RK4 stage */
+typedef struct {
+    lt_real x, y, psi, u, w;
+} pioneer_deriv;
+
+/* (x, y) move as u cos psi - a w sin psi, u sin psi + a w cos psi. With offset = 0 (the
+ * tracked point on the axle, a = 0) the a terms are left out: they are exact zeros
+ * there, and a constant offset lets the compiler drop them from the whole substep. */
+LT_HOT_INLINE pioneer_deriv pioneer_stage(const pioneer_params *c, int offset, lt_real psi,
+                                          lt_real u, lt_real w, lt_real drive_u,
+                                          lt_real drive_w)
 {
-    lt_real sn = LT_SIN(psi), co = LT_COS(psi);
-    *kx = u * co - c->a * w * sn;
-    *ky = u * sn + c->a * w * co;
+    pioneer_deriv k;
+    lt_real sn, co;
+    lt_sincos(psi, &sn, &co);
+    k.x = offset ? u * co - c->a * w * sn : u * co;
+    k.y = offset ? u * sn + c->a * w * co : u * sn;
+    k.psi = w;
+    pioneer_rhs(c, u, w, drive_u, drive_w, &k.u, &k.w);
+    return k;
+}
+
+/* acc + f k, per component: the sum ((k1 + 2 k2) + 2 k3) + k4 built one stage at a time,
+ * in the same order as written out (f = 1 adds k exactly) */
+LT_HOT_INLINE void rk4_add(pioneer_deriv *acc, const pioneer_deriv *k, lt_real f)
+{
+    acc->x = acc->x + f * k->x;
+    acc->y = acc->y + f * k->y;
+    acc->psi = acc->psi + f * k->psi;
+    acc->u = acc->u + f * k->u;
+    acc->w = acc->w + f * k->w;
+}
+
+/* One RK4 substep of length h: s + (h/6)(((k1 + 2 k2) + 2 k3) + k4). The stages are
+ * written out and summed as they come, so that few values stay live across the sin and
+ * cos calls (about a quarter fewer instructions per substep than a loop over stored
+ * stages). */
+LT_HOT_INLINE void pioneer_substep(const pioneer_params *c, int offset, lt_real *x, lt_real *y,
+                                   lt_real *psi, lt_real *u, lt_real *w, lt_real dud,
+                                   lt_real dwd)
+{
+    const lt_real h = c->h, hh = c->hh;
+    pioneer_deriv k = pioneer_stage(c, offset, *psi, *u, *w, dud, dwd), acc = k;
+    k = pioneer_stage(c, offset, *psi + hh * k.psi, *u + hh * k.u, *w + hh * k.w, dud, dwd);
+    rk4_add(&acc, &k, LT_C(2.0));
+    k = pioneer_stage(c, offset, *psi + hh * k.psi, *u + hh * k.u, *w + hh * k.w, dud, dwd);
+    rk4_add(&acc, &k, LT_C(2.0));
+    k = pioneer_stage(c, offset, *psi + h * k.psi, *u + h * k.u, *w + h * k.w, dud, dwd);
+    rk4_add(&acc, &k, LT_C(1.0));
+    *x = *x + c->h6 * acc.x;
+    *y = *y + c->h6 * acc.y;
+    *psi = *psi + c->h6 * acc.psi;
+    *u = *u + c->h6 * acc.u;
+    *w = *w + c->h6 * acc.w;
 }
 
 void pioneer_step(const pioneer_params *c, lt_real s[5], lt_real V, lt_real W)
@@ -49,29 +96,14 @@ void pioneer_step(const pioneer_params *c, lt_real s[5], lt_real V, lt_real W)
         V = lt_clip(V, -c->u_max, c->u_max);
         W = lt_clip(W, -c->w_max, c->w_max);
     }
-    lt_real dud = V / c->theta1, dwd = W / c->theta2;
+    const lt_real dud = V / c->theta1, dwd = W / c->theta2;
     lt_real x = s[0], y = s[1], psi = s[2], u = s[3], w = s[4];
-    static const lt_real stage_c[3] = {0.5, 0.5, 1.0}; /* h/2, h/2, h */
+    const int offset = c->a != LT_C(0.0);
     for (int m = 0; m < c->substeps; m++) {
-        lt_real kx[4], ky[4], kp[4], ku[4], kw[4];
-        lt_real ps = psi, us = u, ws = w;
-        for (int i = 0; i < 4; i++) { /* the four RK4 stages */
-            pioneer_xy(c, ps, us, ws, &kx[i], &ky[i]);
-            kp[i] = ws;
-            pioneer_rhs(c, us, ws, dud, dwd, &ku[i], &kw[i]);
-            if (i < 3) {
-                lt_real hs = stage_c[i] == LT_C(1.0) ? c->h : c->hh;
-                ps = psi + hs * kp[i];
-                us = u + hs * ku[i];
-                ws = w + hs * kw[i];
-            }
-        }
-        /* s + (h/6)(((k1 + 2 k2) + 2 k3) + k4) */
-        x = x + c->h6 * (kx[0] + LT_C(2.0) * kx[1] + LT_C(2.0) * kx[2] + kx[3]);
-        y = y + c->h6 * (ky[0] + LT_C(2.0) * ky[1] + LT_C(2.0) * ky[2] + ky[3]);
-        psi = psi + c->h6 * (kp[0] + LT_C(2.0) * kp[1] + LT_C(2.0) * kp[2] + kp[3]);
-        u = u + c->h6 * (ku[0] + LT_C(2.0) * ku[1] + LT_C(2.0) * ku[2] + ku[3]);
-        w = w + c->h6 * (kw[0] + LT_C(2.0) * kw[1] + LT_C(2.0) * kw[2] + kw[3]);
+        if (offset)
+            pioneer_substep(c, 1, &x, &y, &psi, &u, &w, dud, dwd);
+        else
+            pioneer_substep(c, 0, &x, &y, &psi, &u, &w, dud, dwd);
         if (c->saturate) {
             u = lt_clip(u, -c->u_max, c->u_max);
             w = lt_clip(w, -c->w_max, c->w_max);

@@ -33,8 +33,29 @@ typedef double lt_real;
 #endif
 
 #define LT_C(x) ((lt_real)(x))
+
+/* for small hot helpers that must be inlined into a caller specialised on a constant */
+#if defined(__GNUC__) || defined(__clang__)
+#define LT_HOT_INLINE static inline __attribute__((always_inline))
+#else
+#define LT_HOT_INLINE static inline
+#endif
 #define LT_PI LT_C(3.141592653589793)
 #define LT_TWO_PI LT_C(6.283185307179586)
+
+/* sin and cos of one angle in one call where the compiler offers it (the C library's
+ * sincos computes both as sin and cos do, bit for bit); plain C99 elsewhere */
+LT_HOT_INLINE void lt_sincos(lt_real x, lt_real *s, lt_real *c)
+{
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(LINTERP_FLOAT)
+    __builtin_sincos(x, s, c);
+#elif defined(__GNUC__) || defined(__clang__)
+    __builtin_sincosf(x, s, c);
+#else
+    *s = LT_SIN(x);
+    *c = LT_COS(x);
+#endif
+}
 
 /* a - 2*pi*round(a / 2*pi), round half to even: linterp.core.controllers.wrap_angle */
 static inline lt_real lt_wrap(lt_real a) { return a - LT_TWO_PI * LT_RINT(a / LT_TWO_PI); }
