@@ -21,12 +21,32 @@ enum { /* the float64 header: flts[] */
 };
 #define NBUF 19
 
-typedef struct { const lt_loop *L; int lo, hi; } job;
+/* The members are handed out in small blocks from a shared counter, not cut into one
+ * range per thread: runs that diverge stop early, so equal ranges are unequal work.
+ * Which thread runs a member never changes its numbers (members do not interact). */
+#define GRAIN 8
+
+typedef struct {
+    const lt_loop *L;
+    pthread_mutex_t lock;
+    int next;
+} work_queue;
+
+static int take(work_queue *q, int *lo, int *hi)
+{
+    pthread_mutex_lock(&q->lock);
+    *lo = q->next;
+    *hi = *lo + GRAIN < q->L->B ? *lo + GRAIN : q->L->B;
+    q->next = *hi;
+    pthread_mutex_unlock(&q->lock);
+    return *lo < *hi;
+}
 
 static void *run_job(void *arg)
 {
-    job *j = (job *)arg;
-    lt_run_members(j->L, j->lo, j->hi);
+    work_queue *q = (work_queue *)arg;
+    int lo, hi;
+    while (take(q, &lo, &hi)) lt_run_members(q->L, lo, hi);
     return NULL;
 }
 
@@ -106,26 +126,18 @@ static void attach(lt_loop *L, const int64_t *I, Py_buffer *b)
 
 static void run_threads(const lt_loop *L, int threads)
 {
-    job jobs[64];
     pthread_t tid[64];
     int started[64] = {0};
+    work_queue q = {L, PTHREAD_MUTEX_INITIALIZER, 0};
     if (threads < 1) threads = 1;
     if (threads > 64) threads = 64;
-    if (threads > L->B) threads = L->B;
-    for (int t = 0; t < threads; t++) {
-        jobs[t].L = L;
-        jobs[t].lo = (int)((int64_t)L->B * t / threads);
-        jobs[t].hi = (int)((int64_t)L->B * (t + 1) / threads);
-    }
+    if (threads > (L->B + GRAIN - 1) / GRAIN) threads = (L->B + GRAIN - 1) / GRAIN;
     for (int t = 1; t < threads; t++)
-        started[t] = pthread_create(&tid[t], NULL, run_job, &jobs[t]) == 0;
-    run_job(&jobs[0]);
-    for (int t = 1; t < threads; t++) {
-        if (started[t])
-            pthread_join(tid[t], NULL);
-        else
-            run_job(&jobs[t]); /* no thread to be had: run its members here */
-    }
+        started[t] = pthread_create(&tid[t], NULL, run_job, &q) == 0;
+    run_job(&q); /* this thread works too; with no thread to be had it does it all */
+    for (int t = 1; t < threads; t++)
+        if (started[t]) pthread_join(tid[t], NULL);
+    pthread_mutex_destroy(&q.lock);
 }
 
 static PyObject *loop_run(PyObject *self, PyObject *args)
