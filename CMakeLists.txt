@@ -21,7 +21,8 @@ find_package(Threads REQUIRED)
 set(CSRC src/linterp/native/csrc)
 Python_add_library(_loop MODULE WITH_SOABI
   ${CSRC}/_loopmodule.c ${CSRC}/linterp_loop.c ${CSRC}/linterp_li.c
-  ${CSRC}/linterp_baselines.c ${CSRC}/linterp_plants.c)
+  ${CSRC}/linterp_baselines.c ${CSRC}/linterp_plants.c
+  ${CSRC}/linterp_trackers.c)
 set_target_properties(_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON)
 # No fast-math and no contraction into fused multiply-adds: the order of operations is
 # part of the definition (it follows the numpy reference operation by operation).

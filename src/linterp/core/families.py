@@ -24,6 +24,8 @@ from ..errors import LinterpError
 from .baselines import VFO, Kanayama
 from .controllers import LinearInterpolation
 from .gains import gains_from_pair, roots_from_uniform
+from .ltvlqr import LQR_DEFAULTS, LTVLQR
+from .trackers import Ramsete
 
 __all__ = [
     "ControllerFamily",
@@ -32,6 +34,8 @@ __all__ = [
     "LI_PAIR",
     "VFO_FAMILY",
     "KANAYAMA",
+    "LTVLQR_FAMILY",
+    "RAMSETE_FAMILY",
     "family",
 ]
 
@@ -202,7 +206,61 @@ KANAYAMA = ControllerFamily(
     uses_v_law=False,
 )
 
-FAMILIES: dict[str, ControllerFamily] = {f.name: f for f in (LI, VFO_FAMILY, KANAYAMA)}
+
+def _ramsete_columns(p: int) -> list[str]:
+    return ["b", "zeta"]
+
+
+def _ramsete_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return Ramsete(draws[:, 0], draws[:, 1], Ts)
+
+
+def _ltvlqr_columns(p: int) -> list[str]:
+    return list(LQR_DEFAULTS)
+
+
+def _ltvlqr_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return LTVLQR(*(draws[:, j] for j in range(5)), Ts)
+
+
+# WPILib's RamseteController: b > 0 and ζ in (0, 1), defaults 2.0 and 0.7; the ranges
+# span a decade and more around them (docs/trackers.md).
+RAMSETE_FAMILY = ControllerFamily(
+    name="ramsete",
+    description="RAMSETE (WPILib RamseteController): b, zeta ~ U",
+    draw_columns=_ramsete_columns,
+    sample=_uniform_columns,
+    build=_ramsete_build,
+    ranges={"b": (0.2, 20.0), "zeta": (0.05, 1.0)},
+    units={"b": "rad²/m²", "zeta": "1/rad"},
+    stream=4,
+    uses_p=False,
+    uses_v_law=False,
+)
+# WPILib's LTVUnicycleController: Bryson's rule from the tolerances, defaults
+# (0.0625 m, 0.125 m, 2.0 rad; 1.0 m/s, 2.0 rad/s); each range holds its default.
+LTVLQR_FAMILY = ControllerFamily(
+    name="ltvlqr",
+    description="LTV-LQR on the robot-frame error (WPILib LTVUnicycleController): tolerances ~ U",
+    draw_columns=_ltvlqr_columns,
+    sample=_uniform_columns,
+    build=_ltvlqr_build,
+    ranges={
+        "q_x": (0.01, 1.0),
+        "q_y": (0.01, 1.0),
+        "q_heading": (0.1, 4.0),
+        "r_v": (0.1, 4.0),
+        "r_omega": (0.1, 8.0),
+    },  # fmt: skip
+    units={"q_x": "m", "q_y": "m", "q_heading": "rad", "r_v": "m/s", "r_omega": "rad/s"},
+    stream=5,
+    uses_p=False,
+    uses_v_law=False,
+)
+
+FAMILIES: dict[str, ControllerFamily] = {
+    f.name: f for f in (LI, VFO_FAMILY, KANAYAMA, RAMSETE_FAMILY, LTVLQR_FAMILY)
+}
 
 
 def family(name: str | ControllerFamily) -> ControllerFamily:

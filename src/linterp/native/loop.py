@@ -32,6 +32,7 @@ from ..core.engine import SimulationResult, _check_inputs
 from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
 from . import extension
+from .trackers import TRACKER_CODES, tracker_gains
 
 __all__ = [
     "BLOCK",
@@ -50,6 +51,7 @@ BLOCK = 64  # members per progress piece and thread: the granularity callers cut
 _LAW = {"paper": 0, "arc": 1, "lsq": 2}
 _AW = {"none": 0, "conditional": 1, "clamp": 2, "backcalc": 3}
 _CTRL = {LinearInterpolation: 0, VFO: 1, Kanayama: 2}
+_CTRL.update(TRACKER_CODES)
 # the C module's metric rows (linterp_loop.h)
 _M = {
     "cost": 0, "iae": 1, "ise": 2, "effort": 3, "cost_whole": 4, "iae_whole": 5,
@@ -98,6 +100,8 @@ def _controller_pack(ctrl) -> tuple[np.ndarray, list, list]:
         flts += [ctrl.k_aw or 0.0, acc[0], acc[1]]
     elif type(ctrl) is VFO:
         G, ints, flts = np.column_stack([ctrl.k_p, ctrl.k_a]), [0, 0, 0, 0], [0.0] * 8
+    elif type(ctrl) in TRACKER_CODES:
+        G, ints, flts = tracker_gains(ctrl), [0, 0, 0, 0], [0.0] * 8
     else:
         G = np.column_stack([ctrl.K_x, ctrl.K_y, ctrl.K_theta])
         ints, flts = [0, 0, 0, 0], [0.0] * 8

@@ -54,7 +54,7 @@ static int fill(lt_loop *L, const int64_t *I, const double *F)
     L->li.clamp = F[F_CLAMP], L->li.gate = F[F_GATE], L->li.k_aw = F[F_KAW];
     L->li.dV_max = F[F_DVMAX], L->li.dW_max = F[F_DWMAX];
     if (L->N < 1 || L->B < 1 || (L->ns != 3 && L->ns != 5) || L->li.p < 0 ||
-        L->li.p > LI_PMAX || L->ctrl < 0 || L->ctrl > 2 || L->plant < 0 || L->plant > 2 ||
+        L->li.p > LI_PMAX || L->ctrl < 0 || L->ctrl > LT_CTRL_LAST || L->plant < 0 || L->plant > 2 ||
         (L->plant != LT_PLANT_KINEMATIC && L->ns != 5)) {
         PyErr_SetString(PyExc_ValueError, "linterp native loop: bad sizes or codes");
         return 0;
@@ -68,7 +68,7 @@ static int check_all(const lt_loop *L, const int64_t *I, Py_buffer *b)
     Py_ssize_t T = L->record ? (N + 1) * L->ns * B : 0, C = L->record ? N * B : 0;
     Py_ssize_t need_pp = L->plant == LT_PLANT_PIONEER ? LT_NPIONEER
                          : L->plant == LT_PLANT_MOBILESIM ? LT_NMOBILESIM : 0;
-    if (L->npp < need_pp || L->ng < (L->ctrl == LT_CTRL_LI ? 1 + L->li.p : 3 - (L->ctrl == 1))) {
+    if (L->npp < need_pp || L->ng < lt_min_gains(L->ctrl, L->li.p)) {
         PyErr_SetString(PyExc_ValueError, "linterp native loop: too few parameters");
         return 0;
     }

@@ -4,12 +4,15 @@
 
 #include "linterp_baselines.h"
 #include "linterp_plants.h"
+#include "linterp_trackers.h"
 
 typedef struct { /* one member's controller, whatever its kind */
     li_params li;
     li_state lis;
     vfo_params vfo;
     kanayama_params kan;
+    ramsete_params ram;
+    ltvlqr_params lqr;
     lt_real memory; /* theta_a (VFO) or theta_r (Kanayama) */
 } member_ctrl;
 
@@ -17,6 +20,32 @@ typedef struct { /* one member's plant */
     pioneer_params pio;
     mobilesim_params ms;
 } member_plant;
+
+int lt_min_gains(int ctrl, int li_p)
+{
+    switch (ctrl) {
+    case LT_CTRL_LI: return 1 + li_p;
+    case LT_CTRL_VFO: return 2;
+    case LT_CTRL_KANAYAMA: return 3;
+    case LT_CTRL_RAMSETE: return 2;
+    case LT_CTRL_LTVLQR: return 2 + 6 * 2; /* dv, nv, then at least two table rows */
+    default: return 1;
+    }
+}
+
+/* the field's trackers: RAMSETE (b, zeta); LTV-LQR (dv, nv, the nv x 6 gains table) */
+static void init_tracker(const lt_loop *L, const double *g, member_ctrl *c)
+{
+    if (L->ctrl == LT_CTRL_RAMSETE) {
+        c->ram.b = g[0];
+        c->ram.zeta = g[1];
+        return;
+    }
+    int nv = (int)g[1], room = (L->ng - 2) / 6;
+    c->lqr.dv = g[0];
+    c->lqr.nv = nv < 2 ? 2 : nv > room ? room : nv; /* never read outside the row */
+    c->lqr.K = g + 2;
+}
 
 static void init_ctrl(const lt_loop *L, int b, member_ctrl *c)
 {
@@ -28,6 +57,8 @@ static void init_ctrl(const lt_loop *L, int b, member_ctrl *c)
         for (int j = 0; j < c->li.p; j++) c->li.K[j] = g[1 + j];
         c->li.hold_delta = L->hold * L->ref_scale[L->ref_idx[b]];
         li_init(&c->lis, m0);
+    } else if (L->ctrl >= LT_CTRL_RAMSETE) {
+        init_tracker(L, g, c);
     } else if (L->ctrl == LT_CTRL_VFO) {
         c->vfo.k_p = g[0];
         c->vfo.k_a = g[1];
@@ -66,7 +97,11 @@ static void control(const lt_loop *L, const double *ref, int n, member_ctrl *c,
     }
     lt_ref_sample r = {ref[n], ref[stride + n], ref[2 * stride + n], ref[3 * stride + n],
                        ref[4 * stride + n], ref[5 * stride + n]};
-    if (L->ctrl == LT_CTRL_VFO)
+    if (L->ctrl == LT_CTRL_RAMSETE)
+        ramsete_step(&c->ram, &c->memory, s[0], s[1], s[2], &r, V, W);
+    else if (L->ctrl == LT_CTRL_LTVLQR)
+        ltvlqr_step(&c->lqr, &c->memory, s[0], s[1], s[2], &r, V, W);
+    else if (L->ctrl == LT_CTRL_VFO)
         vfo_step(&c->vfo, &c->memory, s[0], s[1], s[2], &r, V, W);
     else
         kanayama_step(&c->kan, &c->memory, s[0], s[1], s[2], &r, V, W);
