@@ -12,6 +12,7 @@ sampling period and the initial heading rule. The precision is a compile flag
 
 from __future__ import annotations
 
+from linterp.export import trackers
 from linterp.export.c_harness import bench_c, makefile, test_golden_c
 
 __all__ = [
@@ -34,6 +35,7 @@ COPIED = {
     "vfo": ("lt_real.h", "linterp_baselines.h", "linterp_baselines.c"),
     "kanayama": ("lt_real.h", "linterp_baselines.h", "linterp_baselines.c"),
 }
+COPIED.update(trackers.COPIED)
 PARAMS_HEADER = "linterp_params.h"
 _LAW = {"paper": "LI_LAW_PAPER", "arc": "LI_LAW_ARC", "lsq": "LI_LAW_LSQ"}
 _AW = {"none": "LI_AW_NONE", "conditional": "LI_AW_CONDITIONAL", "clamp": "LI_AW_CLAMP"}
@@ -75,7 +77,8 @@ def header_comment(spec, precision: str, version: str) -> str:
 
     what = {"li": "linear-interpolation controller (Scaglia et al.)", "vfo": "VFO tracking "
             "controller (Michalek & Kozlowski 2010)", "kanayama": "Kanayama et al. (1990) "
-            "tracking controller"}[spec.kind]  # fmt: skip
+            "tracking controller"} | trackers.TITLES  # fmt: skip
+    what = what[spec.kind]
     draws = ", ".join(f"{k} = {v!r}" for k, v in spec.draws.items())
     gains = ", ".join(f"{k} = {v!r}" for k, v in spec.gains.items())
     label = "Roots" if spec.kind == "li" else "Draws"
@@ -144,9 +147,13 @@ _BASELINE = {
 def params_header(spec, precision: str, version: str) -> str:
     """linterp_params.h: the exported row as a ``static const`` structure of the
     controller's own parameter type, with LINTERP_TS and (LI) the θ_ref,0 rule."""
+    pre = ""
     if spec.kind == "li":
         include, ctype, step = "linterp_li.h", "li_params", "li_step"
         fields = _li_params(spec)
+    elif spec.kind in trackers.KINDS:
+        include, ctype, step = "linterp_trackers.h", trackers.NAMES[spec.kind], f"{spec.kind}_step"
+        fields, pre = trackers.params_lines(spec, literal)
     else:
         include = "linterp_baselines.h"
         ctype, names, step = _BASELINE[spec.kind]
@@ -161,6 +168,7 @@ def params_header(spec, precision: str, version: str) -> str:
         out.append(f'#if LI_PMAX < {spec.p}\n#error "these parameters need LI_PMAX >= '
                    f'{spec.p} (-DLI_PMAX={spec.p})"\n#endif\n\n')  # fmt: skip
     out.append(f"#define LINTERP_TS {repr(float(spec.Ts))} /* s: call {step} once every Ts */\n\n")
+    out.append(pre)
     out.append(f"/* the tuned controller: pass &LINTERP_PARAMS to every {step} */\n")
     out.append(f"static const {ctype} LINTERP_PARAMS = {{\n{body}}};\n")
     if spec.kind == "li":

@@ -10,6 +10,8 @@ state (``ctrl_*``).
 
 from __future__ import annotations
 
+from linterp.export import trackers
+
 __all__ = ["test_golden_c", "bench_c", "makefile", "GLUE"]
 
 # per family: the controller's state, its init at n = 0, one step, and the state recorded
@@ -74,6 +76,7 @@ static void ctrl_set(ctrl_state *s, const double *v)
 }
 """,
 }
+GLUE.update(trackers.GLUE)
 SET_U = """\
     for (int j = 0; j < {p}; ++j)
         for (int c = 0; c < 3; ++c)

@@ -75,7 +75,7 @@ def state_columns(kind: str, p: int) -> list[str]:
     """Names of the memory columns: LI θ_ref then U_j of x, y, θ; VFO θ_a; Kanayama θ_r."""
     if kind == "vfo":
         return ["state_theta_a"]
-    if kind == "kanayama":
+    if kind in ("kanayama", "ramsete", "ltvlqr"):
         return ["state_theta_r"]
     return ["state_theta_ref"] + [f"state_U{j + 1}_{c}" for j in range(p) for c in "xyt"]
 

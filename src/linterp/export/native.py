@@ -157,6 +157,8 @@ class NativeController:
                                           ctypes.POINTER(self._Ref), *out])  # fmt: skip
             if spec.kind == "kanayama":
                 self._theta0 = _function(lib.kanayama_theta_r0, [real] * 3, real)
+            elif spec.kind != "vfo":  # the field's trackers
+                self._theta0 = _function(lib.tracker_theta_r0, [real] * 3, real)
 
     def _check_sizes(self) -> None:
         """The ctypes mirrors must have the sizes the compiler gave the C types."""
@@ -173,7 +175,7 @@ class NativeController:
         dx, dy = float(np.ravel(reference.dx)[0]), float(np.ravel(reference.dy)[0])
         if self.kind == "vfo":
             return self._real(th)  # theta_a,0 = the robot's heading
-        if self.kind == "kanayama":
+        if self.kind != "li":  # Kanayama and the trackers: theta_r,0
             return self._real(self._theta0(th, dx, dy))
         s = self._State()
         self._init(ctypes.byref(s), self._theta0(th, dx, dy))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from linterp.export import trackers
+
 __all__ = ["readme"]
 
 LOOP = {
@@ -90,6 +92,7 @@ reference position, velocity (m/s) and acceleration (m/s²) at the current sampl
 """,
 }
 
+LOOP.update(trackers.LOOP)
 BODY = """\
 # {title}
 
@@ -169,7 +172,8 @@ def readme(spec, precision: str, version: str, golden, tolerance: dict) -> str:
     from linterp.export.params import describe_settings
 
     title = {"li": "linear-interpolation tracking controller", "vfo": "VFO tracking "
-             "controller", "kanayama": "Kanayama tracking controller"}[spec.kind]  # fmt: skip
+             "controller", "kanayama": "Kanayama tracking controller"} | trackers.TITLES  # fmt: skip
+    title = title[spec.kind]
     hz = round(1.0 / spec.Ts, 6)
     init_use = (
         'uses: θ_ref,0 is the reference tangent (theta_ref0 = "tangent")'
@@ -186,7 +190,8 @@ def readme(spec, precision: str, version: str, golden, tolerance: dict) -> str:
         if spec.kind == "li"
         else ""
     )
-    ctype = {"li": "li_params", "vfo": "vfo_params", "kanayama": "kanayama_params"}[spec.kind]
+    ctype = {"li": "li_params", "vfo": "vfo_params", "kanayama": "kanayama_params"}
+    ctype = (ctype | trackers.NAMES)[spec.kind]
     return BODY.format(
         title=title, version=version, source=spec.source, sim=spec.sim,
         cost=spec.cost, settings=describe_settings(spec), precision=precision.capitalize(),

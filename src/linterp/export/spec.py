@@ -20,6 +20,8 @@ import numpy as np
 
 from linterp.core.controllers import HOLD
 from linterp.errors import LinterpError
+from linterp.export.trackers import KINDS as TRACKER_KINDS
+from linterp.export.trackers import gains_names
 
 __all__ = ["ExportSpec", "load_spec", "KINDS"]
 
@@ -29,6 +31,7 @@ KINDS = {
     "vfo": ("linterp_vfo", "vfo"),
     "kanayama": ("linterp_kanayama", "kanayama"),
 }
+KINDS.update(TRACKER_KINDS)
 
 # LinearInterpolation keywords an export may add (anti-windup: our extension, not the
 # paper's; tuning never uses them, so the default is the tuned controller itself)
@@ -78,6 +81,11 @@ class ExportSpec:
             return VFO([g["k_p"]], [g["k_a"]], self.Ts)
         if self.kind == "kanayama":
             return Kanayama([g["K_x"]], [g["K_y"]], [g["K_theta"]], self.Ts)
+        if self.kind in TRACKER_KINDS:
+            from linterp.core.families import FAMILIES
+
+            row = np.array([[g[n] for n in gains_names(self.kind)]])
+            return FAMILIES[self.kind].build(row, 0, self.Ts, {})
         K = np.array([[g[f"K{j + 1}"] for j in range(self.p)]]).reshape(1, self.p)
         return LinearInterpolation(
             k=np.array([g["k"]]),
@@ -167,6 +175,7 @@ def load_spec(
         draw = meta.get("draw_columns") or [f"r{j}" for j in range(1, p + 2)]  # rho, phi: a pair
     else:
         names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
+        names = gains_names(kind) if kind in TRACKER_KINDS else names
         gains = {g: float(row[g]) for g in names}
         draw = [c for c in df.columns if c not in _NOT_DRAWS]
     opts = _li_options(options)

@@ -59,10 +59,11 @@ void ltvlqr_step(const ltvlqr_params *c, lt_real *theta_r, lt_real x, lt_real y,
     reference_motion(r, theta_r, &vr, &wr);
     robot_frame_error(r, x, y, th, *theta_r, e);
     lt_real pos = lt_clip(vr / c->dv, LT_C(0.0), (lt_real)(c->nv - 1));
-    lt_real j = floor(pos);
-    if (j > (lt_real)(c->nv - 2)) j = (lt_real)(c->nv - 2);
-    lt_real frac = pos - j;
-    const double *lo = c->K + 6 * (int)j, *hi = lo + 6;
+    int j = (int)pos; /* floor: pos >= 0 (a NaN speed gives row 0, never a wild index) */
+    if (!(pos >= LT_C(0.0))) j = 0;
+    if (j > c->nv - 2) j = c->nv - 2;
+    lt_real frac = pos - (lt_real)j;
+    const double *lo = c->K + 6 * j, *hi = lo + 6;
     for (int q = 0; q < 6; q++) K[q] = (lt_real)lo[q] + frac * ((lt_real)hi[q] - (lt_real)lo[q]);
     lt_real u1 = K[0] * e[0] + K[1] * e[1] + K[2] * e[2];
     lt_real u2 = K[3] * e[0] + K[4] * e[1] + K[5] * e[2];
