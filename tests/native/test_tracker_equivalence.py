@@ -20,8 +20,10 @@ from linterp import native
 from linterp.core.cost import METRICS, CostWindow
 from linterp.core.engine import simulate
 from linterp.core.ltvlqr import LTVLQR
+from linterp.core.paths import Stanley
 from linterp.core.trackers import Ramsete
 from linterp.core.trajectories import Reference
+from linterp.errors import LinterpError
 from linterp.native import loop
 from linterp.plants import ActuatorDisturbance, MobileSim, Pioneer
 
@@ -39,8 +41,12 @@ REFERENCES = {
 
 def trackers(rng, B: int):
     """One tracker family, B members with gains drawn around their defaults."""
-    if rng.random() < 0.5:
+    u = rng.random()
+    if u < 0.33:
         return Ramsete(rng.uniform(0.2, 20.0, B), rng.uniform(0.05, 1.0, B), TS)
+    if u < 0.67:
+        g = rng.uniform([0.1, 0.05, 0.5, 0.0], [10.0, 2.0, 10.0, 0.5], (B, 4)).T
+        return Stanley(*g, TS)
     q = rng.uniform([0.01, 0.01, 0.1], [1.0, 1.0, 4.0], (B, 3)).T
     r = rng.uniform([0.1, 0.1], [4.0, 8.0], (B, 2)).T
     return LTVLQR(*q, *r, TS)
@@ -84,6 +90,11 @@ def test_tracker_steps(seed, B):
     close(mem[:, 0], new[0])
 
 
+def _cut(ref: Reference, N: int) -> Reference:
+    cols = {f: getattr(ref, f)[: N + 1] for f in ("x", "y", "dx", "dy", "ddx", "ddy")}
+    return Reference(ref.Ts, name=ref.name, **cols)
+
+
 def assert_same(got, want):
     got, want = np.asarray(got), np.asarray(want)
     assert got.shape == want.shape and got.tobytes() == want.tobytes()
@@ -104,6 +115,7 @@ def test_trackers_compiled_equal_numpy_engine(seed, kind, refname, record):
     rng = np.random.default_rng(seed)
     ref = REFERENCES[refname]()
     N, B = int(rng.integers(5, 120)), int(rng.integers(1, 7))
+    ref = _cut(ref, N)  # a path follower's path is the run's samples 0..N (docs/trackers.md)
     ctrl = trackers(rng, B)
     plant = make_plant(kind, rng, N, B)
     off, heading = rng.uniform(0, 2.0), rng.uniform(-np.pi, np.pi)
@@ -123,7 +135,9 @@ def test_trackers_compiled_equal_numpy_engine(seed, kind, refname, record):
 @pytest.mark.parametrize("make", [lambda: Ramsete([2.0, 0.5, 9.0], [0.7, 0.2, 0.95], TS),
                                   lambda: LTVLQR([0.0625, 0.3, 0.02], [0.125, 0.05, 0.5],
                                                  [2.0, 0.3, 1.0], [1.0, 0.2, 3.0],
-                                                 [2.0, 6.0, 0.5], TS)])  # fmt: skip
+                                                 [2.0, 6.0, 0.5], TS),
+                                  lambda: Stanley([0.5, 3.0], [1.0, 0.1], [2.0, 6.0],
+                                                  [0.0, 0.3], TS)])  # fmt: skip
 def test_batch_equals_single_runs(make):
     ctrl = make()
     ref = L.make_reference("lemniscate", TS, duration=30.0)
@@ -131,7 +145,15 @@ def test_batch_equals_single_runs(make):
     batch = loop.simulate(ctrl, Pioneer(), ref, pose0, speeds0=(0.1, 0.0), threads=2)
     for b in range(ctrl.batch):
         one = type(ctrl)(*(v[b : b + 1] for v in ctrl.params().values()), TS)
+        assert one.params().keys() == ctrl.params().keys()
         single = loop.simulate(one, Pioneer(), ref, pose0, speeds0=(0.1, 0.0))
         assert_same(single.states[:, :, 0], batch.states[:, :, b])
         for m in METRICS:
             assert_same(single.metrics()[m][0], batch.metrics()[m][b])
+
+
+def test_path_followers_have_no_one_sample_controller():
+    """Stanley reads the whole reference, so it is not wrapped as a one-sample C step
+    (the MuJoCo plant then runs its numpy step)."""
+    with pytest.raises(LinterpError, match="path follower"):
+        loop.CompiledController(Stanley(0.5, 1.0, 2.0, 0.0, TS))

@@ -25,6 +25,7 @@ from .baselines import VFO, Kanayama
 from .controllers import LinearInterpolation
 from .gains import gains_from_pair, roots_from_uniform
 from .ltvlqr import LQR_DEFAULTS, LTVLQR
+from .paths import Stanley
 from .trackers import Ramsete
 
 __all__ = [
@@ -36,6 +37,7 @@ __all__ = [
     "KANAYAMA",
     "LTVLQR_FAMILY",
     "RAMSETE_FAMILY",
+    "STANLEY_FAMILY",
     "family",
 ]
 
@@ -258,8 +260,33 @@ LTVLQR_FAMILY = ControllerFamily(
     uses_v_law=False,
 )
 
+
+def _stanley_columns(p: int) -> list[str]:
+    return ["k_e", "k_s", "k_h", "d"]
+
+
+def _stanley_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return Stanley(draws[:, 0], draws[:, 1], draws[:, 2], draws[:, 3], Ts)
+
+
+# Stanley for a unicycle (linterp's adaptation of Hoffmann et al. 2007): d may be 0 (the
+# axle itself), so its floor lies just below 0; Stanley refuses d < 0 with its message.
+STANLEY_FAMILY = ControllerFamily(
+    name="stanley",
+    description="Stanley path follower for a unicycle: k_e, k_s, k_h, d ~ U",
+    draw_columns=_stanley_columns,
+    sample=_uniform_columns,
+    build=_stanley_build,
+    ranges={"k_e": (0.1, 10.0), "k_s": (0.05, 2.0), "k_h": (0.5, 10.0), "d": (0.0, 0.5)},
+    floors={"d": -1e-12},
+    units={"k_e": "1/s", "k_s": "m/s", "k_h": "1/s", "d": "m"},
+    stream=6,
+    uses_p=False,
+    uses_v_law=False,
+)
+
 FAMILIES: dict[str, ControllerFamily] = {
-    f.name: f for f in (LI, VFO_FAMILY, KANAYAMA, RAMSETE_FAMILY, LTVLQR_FAMILY)
+    f.name: f for f in (LI, VFO_FAMILY, KANAYAMA, RAMSETE_FAMILY, LTVLQR_FAMILY, STANLEY_FAMILY)
 }
 
 

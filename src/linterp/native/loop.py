@@ -32,7 +32,7 @@ from ..core.engine import SimulationResult, _check_inputs
 from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
 from . import extension
-from .trackers import TRACKER_CODES, tracker_gains
+from .trackers import PATH_FOLLOWERS, TRACKER_CODES, tracker_gains
 
 __all__ = [
     "BLOCK",
@@ -412,6 +412,8 @@ class CompiledController:
 
     def __init__(self, controller):
         why = unsupported(controller, Kinematic())
+        if why is None and type(controller) in PATH_FOLLOWERS:
+            why = "a path follower reads the whole reference, not one sample"
         if why is not None:
             raise LinterpError(f"no compiled step for this controller: {why}")
         self.controller = controller
@@ -447,6 +449,6 @@ def closed_loop(controller, plant, reference, pose0, n_steps=None, *, on_step=No
         res = simulate(controller, plant, reference, pose0, n_steps, threads=threads, **kw)
         if res is not None:
             return res
-        if unsupported(controller, Kinematic()) is None:
+        if unsupported(controller, Kinematic()) is None and type(controller) not in PATH_FOLLOWERS:
             controller = CompiledController(controller)
     return numpy_simulate(controller, plant, reference, pose0, n_steps, on_step=on_step, **kw)

@@ -9,18 +9,24 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.ltvlqr import LTVLQR
+from ..core.paths import Stanley
 from ..core.trackers import Ramsete
 
-__all__ = ["TRACKER_CODES", "tracker_gains"]
+__all__ = ["PATH_FOLLOWERS", "TRACKER_CODES", "tracker_gains"]
 
 # controller codes of linterp_loop.h (LT_CTRL_RAMSETE, LT_CTRL_LTVLQR)
-TRACKER_CODES = {Ramsete: 3, LTVLQR: 4}
+TRACKER_CODES = {Ramsete: 3, LTVLQR: 4, Stanley: 5}
+# path followers read the whole reference: no one-sample step (CompiledController)
+PATH_FOLLOWERS = (Stanley,)
 
 
 def tracker_gains(ctrl) -> np.ndarray:
     """The (batch, ng) gains rows of a tracker."""
     if type(ctrl) is Ramsete:
         return np.ascontiguousarray(np.column_stack([ctrl.b, ctrl.zeta]), dtype=float)
+    if type(ctrl) is Stanley:
+        cols = [ctrl.k_e, ctrl.k_s, ctrl.k_h, ctrl.d]
+        return np.ascontiguousarray(np.column_stack(cols), dtype=float)
     B, size = ctrl.batch, int(ctrl.size)
     head = np.column_stack([np.full(B, ctrl.v_max / (size - 1)), np.full(B, float(size))])
     return np.ascontiguousarray(np.concatenate([head, ctrl.table.reshape(B, -1)], axis=1))

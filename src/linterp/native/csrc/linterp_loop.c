@@ -13,6 +13,7 @@ typedef struct { /* one member's controller, whatever its kind */
     kanayama_params kan;
     ramsete_params ram;
     ltvlqr_params lqr;
+    stanley_params stan;
     lt_real memory; /* theta_a (VFO) or theta_r (Kanayama) */
 } member_ctrl;
 
@@ -29,6 +30,7 @@ int lt_min_gains(int ctrl, int li_p)
     case LT_CTRL_KANAYAMA: return 3;
     case LT_CTRL_RAMSETE: return 2;
     case LT_CTRL_LTVLQR: return 2 + 6 * 2; /* dv, nv, then at least two table rows */
+    case LT_CTRL_STANLEY: return 4;
     default: return 1;
     }
 }
@@ -39,6 +41,10 @@ static void init_tracker(const lt_loop *L, const double *g, member_ctrl *c)
     if (L->ctrl == LT_CTRL_RAMSETE) {
         c->ram.b = g[0];
         c->ram.zeta = g[1];
+        return;
+    }
+    if (L->ctrl == LT_CTRL_STANLEY) {
+        c->stan.k_e = g[0], c->stan.k_s = g[1], c->stan.k_h = g[2], c->stan.d = g[3];
         return;
     }
     int nv = (int)g[1], room = (L->ng - 2) / 6;
@@ -93,6 +99,14 @@ static void control(const lt_loop *L, const double *ref, int n, member_ctrl *c,
     if (L->ctrl == LT_CTRL_LI) {
         li_step(&c->li, &c->lis, s[0], s[1], s[2], ref[n], ref[stride + n], ref[n + 1],
                 ref[stride + n + 1], V, W);
+        return;
+    }
+    if (L->ctrl == LT_CTRL_STANLEY) { /* a path follower: the whole reference as a path */
+        lt_path path = {ref, ref + stride, ref + 2 * stride, ref + 3 * stride,
+                        ref + 4 * stride, ref + 5 * stride, stride};
+        int segment = (int)c->memory;
+        stanley_step(&c->stan, &segment, s[0], s[1], s[2], &path, V, W);
+        c->memory = segment;
         return;
     }
     lt_ref_sample r = {ref[n], ref[stride + n], ref[2 * stride + n], ref[3 * stride + n],

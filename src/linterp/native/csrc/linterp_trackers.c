@@ -70,3 +70,67 @@ void ltvlqr_step(const ltvlqr_params *c, lt_real *theta_r, lt_real x, lt_real y,
     *V = vr * LT_COS(e[2]) + u1;
     *W = wr + u2;
 }
+
+/* ---- path followers */
+
+void path_project(const lt_path *p, lt_real px, lt_real py, int *segment, lt_real *t_out,
+                  lt_real *qx, lt_real *qy)
+{
+    int last = p->n - 2, i0 = *segment < 0 ? 0 : *segment > last ? last : *segment, bj = i0;
+    lt_real best = LT_C(0.0), bt = LT_C(0.0);
+    int found = 0;
+    for (int k = 0; k < PATH_WINDOW && i0 + k <= last; k++) {
+        int j = i0 + k;
+        lt_real ax = (lt_real)p->x[j], ay = (lt_real)p->y[j];
+        lt_real dx = (lt_real)p->x[j + 1] - ax, dy = (lt_real)p->y[j + 1] - ay;
+        lt_real L2 = dx * dx + dy * dy, t = LT_C(0.0);
+        if (L2 > PATH_SEGMENT_MIN2)
+            t = lt_clip(((px - ax) * dx + (py - ay) * dy) / L2, LT_C(0.0), LT_C(1.0));
+        lt_real ex = ax + t * dx - px, ey = ay + t * dy - py;
+        lt_real d2 = ex * ex + ey * ey;
+        if (!found || d2 < best) {
+            best = d2, bj = j, bt = t, found = 1;
+        }
+    }
+    lt_real ax = (lt_real)p->x[bj], ay = (lt_real)p->y[bj];
+    *qx = ax + bt * ((lt_real)p->x[bj + 1] - ax);
+    *qy = ay + bt * ((lt_real)p->y[bj + 1] - ay);
+    *segment = bj;
+    *t_out = bt;
+}
+
+static lt_real path_speed(const lt_path *p, int j)
+{
+    lt_real v = LT_HYPOT((lt_real)p->dx[j], (lt_real)p->dy[j]);
+    return v > TRACKER_SPEED_MIN ? v : LT_C(0.0);
+}
+
+void path_motion(const lt_path *p, int j, lt_real t, lt_real theta, lt_real *heading,
+                 lt_real *kappa, lt_real *v)
+{
+    lt_real ax = (lt_real)p->x[j], ay = (lt_real)p->y[j];
+    lt_real sx = (lt_real)p->x[j + 1] - ax, sy = (lt_real)p->y[j + 1] - ay;
+    lt_real dx = (lt_real)p->dx[j], dy = (lt_real)p->dy[j];
+    lt_real speed = LT_HYPOT(dx, dy);
+    int moving = speed > TRACKER_SPEED_MIN;
+    lt_real tangent = moving ? LT_ATAN2(dy, dx) : theta;
+    *heading = sx * sx + sy * sy > PATH_SEGMENT_MIN2 ? LT_ATAN2(sy, sx) : tangent;
+    lt_real num = dx * (lt_real)p->ddy[j] - dy * (lt_real)p->ddx[j];
+    *kappa = moving ? num / (speed * speed * speed) : LT_C(0.0);
+    lt_real v0 = path_speed(p, j), v1 = path_speed(p, j + 1);
+    *v = v0 + t * (v1 - v0);
+}
+
+void stanley_step(const stanley_params *c, int *segment, lt_real x, lt_real y, lt_real th,
+                  const lt_path *p, lt_real *V, lt_real *W)
+{
+    lt_real px = x + c->d * LT_COS(th);
+    lt_real py = y + c->d * LT_SIN(th);
+    lt_real t, qx, qy, heading, kappa, v;
+    path_project(p, px, py, segment, &t, &qx, &qy);
+    path_motion(p, *segment, t, th, &heading, &kappa, &v);
+    lt_real ey = -(qx - px) * LT_SIN(heading) + (qy - py) * LT_COS(heading);
+    lt_real cmd = heading + LT_ATAN2(c->k_e * ey, c->k_s + LT_FABS(v));
+    *V = v;
+    *W = v * kappa + c->k_h * lt_wrap(cmd - th);
+}

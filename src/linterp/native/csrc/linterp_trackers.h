@@ -34,4 +34,28 @@ void ramsete_step(const ramsete_params *c, lt_real *theta_r, lt_real x, lt_real 
 void ltvlqr_step(const ltvlqr_params *c, lt_real *theta_r, lt_real x, lt_real y,
                  lt_real theta, const lt_ref_sample *r, lt_real *V, lt_real *W);
 
+/* ---- path followers: the reference as a polyline of n samples (linterp.core.paths) */
+#define PATH_WINDOW 50 /* segments searched ahead of the previous projection */
+#define PATH_SEGMENT_MIN2 LT_C(1e-18) /* squared length below which a segment has no direction */
+
+/* the reference's samples 0..n-1: positions, velocities, accelerations */
+typedef struct { const double *x, *y, *dx, *dy, *ddx, *ddy; int n; } lt_path;
+
+/* Stanley for a unicycle: k_e (1/s), k_s (m/s), k_h (1/s), d (m, >= 0) */
+typedef struct { lt_real k_e, k_s, k_h, d; } stanley_params;
+
+/* the nearest point of segments *segment..*segment+PATH_WINDOW-1 to (px, py): its
+ * segment (into *segment), its fraction t of that segment and the point (qx, qy) */
+void path_project(const lt_path *p, lt_real px, lt_real py, int *segment, lt_real *t,
+                  lt_real *qx, lt_real *qy);
+
+/* heading, curvature and speed of the path at fraction t of segment j; theta the
+ * robot's heading */
+void path_motion(const lt_path *p, int j, lt_real t, lt_real theta, lt_real *heading,
+                 lt_real *kappa, lt_real *v);
+
+/* Stanley: the segment of the last projection is its memory (0 at n = 0). */
+void stanley_step(const stanley_params *c, int *segment, lt_real x, lt_real y, lt_real theta,
+                  const lt_path *p, lt_real *V, lt_real *W);
+
 #endif /* LINTERP_TRACKERS_H */
