@@ -27,7 +27,9 @@ __all__ = [
 # linear-velocity laws of the LI controller (docs/reproduction.md)
 V_LAWS = ("paper", "arc", "lsq")
 # built-in controller families, in core.families.FAMILIES' order (tested)
-FAMILY_NAMES = ("li", "vfo", "kanayama", "ramsete", "ltvlqr", "stanley")
+FAMILY_NAMES = (
+    "li", "vfo", "kanayama", "ramsete", "ltvlqr", "stanley", "pursuit", "rpp",
+)  # fmt: skip
 # every plant kind a config may name; "mujoco" is built lazily (optional extra)
 PLANTS = ("pioneer", "mobilesim", "kinematic", "mujoco")
 # integrators; the triangular gain system stays well conditioned far beyond

@@ -1,4 +1,9 @@
-"""Stanley for a unicycle against closed forms (docs/trackers.md).
+"""Stanley, pure pursuit and Regulated Pure Pursuit against closed forms (docs/trackers.md).
+
+Pure pursuit: κ = 2·y_L/L_d² for a straight path beside the robot, κ = 1/R on a circle,
+RPP's regulation v·R/r_min floored at its minimum speed, its velocity-scaled lookahead
+and its rotation on the spot, and the straight-line linearisation as for Stanley below.
+
 
 * the projection onto the path's polyline: the nearest point, found from the last
   segment on, and a follower stops at the end of a path that stops;
@@ -18,7 +23,7 @@ from helpers import stopping_reference
 
 import linterp as L
 from linterp.core import engine
-from linterp.core.paths import PathState, Stanley, project
+from linterp.core.paths import RPP_DEFAULTS, PathState, PurePursuit, Stanley, project
 from linterp.errors import LinterpError
 
 TS = 0.1
@@ -94,3 +99,77 @@ def test_follower_stops_at_the_end_of_a_stopping_path():
 def test_stanley_refuses_a_negative_offset():
     with pytest.raises(LinterpError, match="d must be finite and >= 0"):
         Stanley(1.0, 1.0, 1.0, -0.1, TS)
+
+
+# ------------------------------------------------------------------ pure pursuit and RPP
+
+
+def plain(**kw):
+    return PurePursuit(**(RPP_DEFAULTS | kw), Ts=TS)
+
+
+def test_pursuit_curvature_is_two_y_over_l_squared():
+    """A straight path y0 to the robot's left: the carrot lies where it crosses the circle
+    of radius L_d, at y_L = y0, so κ = 2·y0/L_d² and ω = v·κ."""
+    ref = L.make_reference("line", TS, duration=20.0, speed=0.4, heading=0.0)
+    y0, Ld = 0.1, np.array([0.6, 1.3])
+    pose = np.array([[2.0, 2.0], [-y0, -y0], [0.0, 0.0]])
+    V, W, _ = plain(lookahead_dist=Ld).step(PathState(np.zeros(2)), pose, ref, 0)
+    np.testing.assert_allclose(V, 0.4, rtol=1e-12)
+    np.testing.assert_allclose(W, 0.4 * 2 * y0 / Ld**2, rtol=1e-12)
+
+
+def test_pursuit_on_a_circle_commands_its_curvature():
+    R, v = 1.5, 0.3
+    ref = L.make_reference("circle", TS, radius=R, speed=v, duration=40.0)
+    ctrl = plain(lookahead_dist=np.array([0.3, 0.8]))
+    n = 40
+    th = np.arctan2(ref.dy[n], ref.dx[n])
+    pose = np.array([[ref.x[n]] * 2, [ref.y[n]] * 2, [th] * 2])
+    V, W, _ = ctrl.step(PathState(np.full(2, n - 2.0)), pose, ref, n)
+    # the carrot is on the chord polyline, not the circle: O((v·Ts/R)²) apart
+    np.testing.assert_allclose(W, v / R, rtol=2e-3)
+
+
+def test_rpp_regulation_and_lookahead_formulas():
+    ctrl = PurePursuit.regulated(TS)
+    v = np.array([0.5, 0.5, 0.5, 0.1])
+    kappa = np.array([0.5, 2.0, 10.0, 5.0])  # R = 2, 0.5, 0.1, 0.2 m against r_min = 0.9
+    want = [0.5, 0.5 * 0.5 / 0.9, 0.25, 0.1]  # unchanged; v·R/r_min; floored; ≤ v_path
+    np.testing.assert_allclose(ctrl.regulate(v, kappa), want, rtol=1e-12)
+    # L_d = clamp(lookahead_time·|v|, min_lookahead_dist, max_lookahead_dist)
+    np.testing.assert_allclose(ctrl.lookahead(np.array([0.1, 0.4, 2.0])), [0.3, 0.6, 0.9])
+    assert plain().lookahead(np.array([5.0]))[0] == RPP_DEFAULTS["lookahead_dist"]
+
+
+def test_rpp_rotates_to_heading_on_the_spot():
+    ref = L.make_reference("line", TS, duration=20.0, speed=0.4, heading=0.0)
+    ctrl = PurePursuit.regulated(TS)
+    pose = np.array([[2.0, 2.0], [0.0, 0.0], [2.0, -2.0]])  # facing away, either side
+    V, W, _ = ctrl.step(PathState(np.zeros(2)), pose, ref, 0)
+    np.testing.assert_array_equal(V, [0.0, 0.0])
+    np.testing.assert_allclose(W, [-1.8, 1.8])
+
+
+@pytest.mark.parametrize("Ld", [0.4, 1.0])
+def test_pursuit_straight_line_error_follows_the_linearisation(Ld):
+    """κ ≈ 2·(e_y − L_d·ψ)/L_d², so ψ̇ = (2v/L_d²)·e_y − (2v/L_d)·ψ and ė_y = −v·ψ."""
+    v, h = 0.4, -0.4
+    ref = L.make_reference("line", TS, duration=12.0, speed=v, heading=h)
+    e0 = np.array([3e-6, -2e-6])
+    pose0 = (ref.x[0] + 0.05 * np.cos(h) + e0[0] * np.sin(h),
+             ref.y[0] + 0.05 * np.sin(h) - e0[0] * np.cos(h), h + e0[1])  # fmt: skip
+    res = engine.simulate(plain(lookahead_dist=Ld), L.Kinematic(), ref, pose0, 60)
+    Phi = np.array([[1.0, -v * TS], [0.0, 1.0]])
+    Phi += np.array([[-v * TS * TS / 2], [TS]]) @ np.array([[2 * v / Ld**2, -2 * v / Ld]])
+    want = np.stack([np.linalg.matrix_power(Phi, n) @ e0 for n in range(61)], axis=1)
+    np.testing.assert_allclose(lateral(res.states, h, ref.x[0], ref.y[0]), want, rtol=0, atol=3e-9)
+    assert np.abs(np.linalg.eigvals(Phi)).max() < 1.0
+
+
+def test_pursuit_follower_stops_at_the_end_of_a_stopping_path():
+    ref = stopping_reference(TS, speed=0.3, heading=0.7, t_stop=3.0, duration=15.0)
+    for ctrl in (plain(), PurePursuit.regulated(TS)):
+        res = engine.simulate(ctrl, L.Kinematic(), ref, (0.0, 0.0, 0.7))
+        assert np.hypot(res.states[-1, 0, 0] - ref.x[-1], res.states[-1, 1, 0] - ref.y[-1]) < 0.02
+        assert abs(res.V[-1, 0]) < 1e-9

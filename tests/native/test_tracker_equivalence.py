@@ -9,6 +9,8 @@ numpy's arctan2 pinned to the C library's; and a batch equals its members run on
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from helpers import pinned_atan2, stopping_reference
@@ -20,7 +22,7 @@ from linterp import native
 from linterp.core.cost import METRICS, CostWindow
 from linterp.core.engine import simulate
 from linterp.core.ltvlqr import LTVLQR
-from linterp.core.paths import Stanley
+from linterp.core.paths import RPP_DEFAULTS, RPP_SWITCHES, PurePursuit, Stanley
 from linterp.core.trackers import Ramsete
 from linterp.core.trajectories import Reference
 from linterp.errors import LinterpError
@@ -44,9 +46,13 @@ def trackers(rng, B: int):
     u = rng.random()
     if u < 0.33:
         return Ramsete(rng.uniform(0.2, 20.0, B), rng.uniform(0.05, 1.0, B), TS)
-    if u < 0.67:
+    if u < 0.55:
         g = rng.uniform([0.1, 0.05, 0.5, 0.0], [10.0, 2.0, 10.0, 0.5], (B, 4)).T
         return Stanley(*g, TS)
+    if u < 0.8:
+        g = {k: v * rng.uniform(0.3, 3.0, B) for k, v in RPP_DEFAULTS.items()}
+        switches = {k: bool(rng.random() < 0.6) for k in RPP_SWITCHES}
+        return PurePursuit(**g, **switches, Ts=TS)
     q = rng.uniform([0.01, 0.01, 0.1], [1.0, 1.0, 4.0], (B, 3)).T
     r = rng.uniform([0.1, 0.1], [4.0, 8.0], (B, 2)).T
     return LTVLQR(*q, *r, TS)
@@ -137,14 +143,15 @@ def test_trackers_compiled_equal_numpy_engine(seed, kind, refname, record):
                                                  [2.0, 0.3, 1.0], [1.0, 0.2, 3.0],
                                                  [2.0, 6.0, 0.5], TS),
                                   lambda: Stanley([0.5, 3.0], [1.0, 0.1], [2.0, 6.0],
-                                                  [0.0, 0.3], TS)])  # fmt: skip
+                                                  [0.0, 0.3], TS),
+                                  lambda: PurePursuit.regulated(TS, lookahead_time=[1.5, 0.5])])  # fmt: skip
 def test_batch_equals_single_runs(make):
     ctrl = make()
     ref = L.make_reference("lemniscate", TS, duration=30.0)
     pose0 = (ref.x[0] + 0.3, ref.y[0] - 0.2, 1.0)
     batch = loop.simulate(ctrl, Pioneer(), ref, pose0, speeds0=(0.1, 0.0), threads=2)
     for b in range(ctrl.batch):
-        one = type(ctrl)(*(v[b : b + 1] for v in ctrl.params().values()), TS)
+        one = dataclasses.replace(ctrl, **{k: v[b : b + 1] for k, v in ctrl.params().items()})
         assert one.params().keys() == ctrl.params().keys()
         single = loop.simulate(one, Pioneer(), ref, pose0, speeds0=(0.1, 0.0))
         assert_same(single.states[:, :, 0], batch.states[:, :, b])

@@ -25,7 +25,7 @@ from .baselines import VFO, Kanayama
 from .controllers import LinearInterpolation
 from .gains import gains_from_pair, roots_from_uniform
 from .ltvlqr import LQR_DEFAULTS, LTVLQR
-from .paths import Stanley
+from .paths import RPP_DEFAULTS, PurePursuit, Stanley
 from .trackers import Ramsete
 
 __all__ = [
@@ -38,6 +38,8 @@ __all__ = [
     "LTVLQR_FAMILY",
     "RAMSETE_FAMILY",
     "STANLEY_FAMILY",
+    "PURSUIT_FAMILY",
+    "RPP_FAMILY",
     "family",
 ]
 
@@ -285,8 +287,83 @@ STANLEY_FAMILY = ControllerFamily(
     uses_v_law=False,
 )
 
+
+def _pursuit_columns(p: int) -> list[str]:
+    return ["lookahead_dist"]
+
+
+def _pursuit_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    rest = {k: v for k, v in RPP_DEFAULTS.items() if k != "lookahead_dist"}
+    return PurePursuit(lookahead_dist=draws[:, 0], **rest, Ts=Ts)
+
+
+_RPP_TUNED = [k for k in RPP_DEFAULTS if k != "lookahead_dist"]
+
+
+def _rpp_columns(p: int) -> list[str]:
+    return list(_RPP_TUNED)
+
+
+def _rpp_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return PurePursuit.regulated(Ts, **{k: draws[:, j] for j, k in enumerate(_RPP_TUNED)})
+
+
+# Plain pure pursuit: Nav2's RPP with every regulation off; only its fixed lookahead.
+PURSUIT_FAMILY = ControllerFamily(
+    name="pursuit",
+    description="pure pursuit (Nav2 RPP with every regulation off): lookahead_dist ~ U",
+    draw_columns=_pursuit_columns,
+    sample=_uniform_columns,
+    build=_pursuit_build,
+    ranges={"lookahead_dist": (0.1, 2.0)},
+    units={"lookahead_dist": "m"},
+    stream=7,
+    uses_p=False,
+    uses_v_law=False,
+)
+# Nav2's RegulatedPurePursuitController, every regulation on (no costmap here: no cost
+# regulation); each range holds Nav2's default.
+RPP_FAMILY = ControllerFamily(
+    name="rpp",
+    description="Regulated Pure Pursuit (Macenski et al. 2023, Nav2): its 7 parameters ~ U",
+    draw_columns=_rpp_columns,
+    sample=_uniform_columns,
+    build=_rpp_build,
+    ranges={
+        "lookahead_time": (0.3, 4.0),
+        "min_lookahead_dist": (0.1, 1.0),
+        "max_lookahead_dist": (0.3, 3.0),
+        "regulated_linear_scaling_min_radius": (0.1, 3.0),
+        "regulated_linear_scaling_min_speed": (0.02, 0.5),
+        "rotate_to_heading_min_angle": (0.2, 3.0),
+        "rotate_to_heading_angular_vel": (0.3, 3.0),
+    },  # fmt: skip
+    units={
+        "lookahead_time": "s",
+        "min_lookahead_dist": "m",
+        "max_lookahead_dist": "m",
+        "regulated_linear_scaling_min_radius": "m",
+        "regulated_linear_scaling_min_speed": "m/s",
+        "rotate_to_heading_min_angle": "rad",
+        "rotate_to_heading_angular_vel": "rad/s",
+    },  # fmt: skip
+    stream=8,
+    uses_p=False,
+    uses_v_law=False,
+)
+
 FAMILIES: dict[str, ControllerFamily] = {
-    f.name: f for f in (LI, VFO_FAMILY, KANAYAMA, RAMSETE_FAMILY, LTVLQR_FAMILY, STANLEY_FAMILY)
+    f.name: f
+    for f in (
+        LI,
+        VFO_FAMILY,
+        KANAYAMA,
+        RAMSETE_FAMILY,
+        LTVLQR_FAMILY,
+        STANLEY_FAMILY,
+        PURSUIT_FAMILY,
+        RPP_FAMILY,
+    )  # fmt: skip
 }
 
 

@@ -241,7 +241,9 @@ _BASE: dict[str, dict[str, Field]] = {
         # checked against the families of the run when it is resolved, so that a family
         # of the user's own needs no schema change
         "name": Field(
-            "str", "li", "controller family to tune: li, vfo, kanayama, ramsete, ltvlqr, stanley"
+            "str",
+            "li",
+            "controller family to tune: li, vfo, kanayama, ramsete, ltvlqr, stanley, pursuit, rpp",
         ),
         "v_law": Field("str", "lsq", "linear-velocity law (docs/reproduction.md)", choices=V_LAWS),
         "theta_ref0": Field("str", "state", "θ_ref,0", choices=("state", "tangent")),

@@ -14,6 +14,7 @@ typedef struct { /* one member's controller, whatever its kind */
     ramsete_params ram;
     ltvlqr_params lqr;
     stanley_params stan;
+    pursuit_params pp;
     lt_real memory; /* theta_a (VFO) or theta_r (Kanayama) */
 } member_ctrl;
 
@@ -31,6 +32,7 @@ int lt_min_gains(int ctrl, int li_p)
     case LT_CTRL_RAMSETE: return 2;
     case LT_CTRL_LTVLQR: return 2 + 6 * 2; /* dv, nv, then at least two table rows */
     case LT_CTRL_STANLEY: return 4;
+    case LT_CTRL_PURSUIT: return 11; /* 8 parameters, 3 switches */
     default: return 1;
     }
 }
@@ -45,6 +47,17 @@ static void init_tracker(const lt_loop *L, const double *g, member_ctrl *c)
     }
     if (L->ctrl == LT_CTRL_STANLEY) {
         c->stan.k_e = g[0], c->stan.k_s = g[1], c->stan.k_h = g[2], c->stan.d = g[3];
+        return;
+    }
+    if (L->ctrl == LT_CTRL_PURSUIT) {
+        pursuit_params *q = &c->pp;
+        q->lookahead_dist = g[0], q->lookahead_time = g[1], q->min_lookahead_dist = g[2];
+        q->max_lookahead_dist = g[3], q->regulated_linear_scaling_min_radius = g[4];
+        q->regulated_linear_scaling_min_speed = g[5], q->rotate_to_heading_min_angle = g[6];
+        q->rotate_to_heading_angular_vel = g[7];
+        q->use_velocity_scaled_lookahead_dist = g[8] != 0.0;
+        q->use_regulated_linear_velocity_scaling = g[9] != 0.0;
+        q->use_rotate_to_heading = g[10] != 0.0;
         return;
     }
     int nv = (int)g[1], room = (L->ng - 2) / 6;
@@ -101,11 +114,14 @@ static void control(const lt_loop *L, const double *ref, int n, member_ctrl *c,
                 ref[stride + n + 1], V, W);
         return;
     }
-    if (L->ctrl == LT_CTRL_STANLEY) { /* a path follower: the whole reference as a path */
+    if (L->ctrl == LT_CTRL_STANLEY || L->ctrl == LT_CTRL_PURSUIT) { /* path followers */
         lt_path path = {ref, ref + stride, ref + 2 * stride, ref + 3 * stride,
                         ref + 4 * stride, ref + 5 * stride, stride};
         int segment = (int)c->memory;
-        stanley_step(&c->stan, &segment, s[0], s[1], s[2], &path, V, W);
+        if (L->ctrl == LT_CTRL_STANLEY)
+            stanley_step(&c->stan, &segment, s[0], s[1], s[2], &path, V, W);
+        else
+            pursuit_step(&c->pp, &segment, s[0], s[1], s[2], &path, V, W);
         c->memory = segment;
         return;
     }

@@ -12,7 +12,10 @@
 
 enum { LT_CTRL_LI = 0, LT_CTRL_VFO = 1, LT_CTRL_KANAYAMA = 2 };
 /* the field's trackers (linterp_trackers.h); LT_CTRL_LAST is the largest code */
-enum { LT_CTRL_RAMSETE = 3, LT_CTRL_LTVLQR = 4, LT_CTRL_STANLEY = 5, LT_CTRL_LAST = 5 };
+enum {
+    LT_CTRL_RAMSETE = 3, LT_CTRL_LTVLQR = 4, LT_CTRL_STANLEY = 5, LT_CTRL_PURSUIT = 6,
+    LT_CTRL_LAST = 6
+};
 /* the fewest gains per member a controller kind needs (LI: 1 + p) */
 int lt_min_gains(int ctrl, int li_p);
 enum { LT_PLANT_KINEMATIC = 0, LT_PLANT_PIONEER = 1, LT_PLANT_MOBILESIM = 2 };

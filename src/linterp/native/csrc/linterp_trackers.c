@@ -134,3 +134,73 @@ void stanley_step(const stanley_params *c, int *segment, lt_real x, lt_real y, l
     *V = v;
     *W = v * kappa + c->k_h * lt_wrap(cmd - th);
 }
+
+void path_lookahead(const lt_path *p, lt_real x, lt_real y, int j, lt_real qx, lt_real qy,
+                    lt_real Ld, lt_real *cx, lt_real *cy)
+{
+    int last = p->n - 1;
+    lt_real px = qx, py = qy, r2 = Ld * Ld;
+    *cx = qx, *cy = qy;
+    if ((qx - x) * (qx - x) + (qy - y) * (qy - y) >= r2) return; /* the projection itself */
+    for (int k = 1; k <= PATH_LOOKAHEAD_SAMPLES; k++) {
+        int i = j + k < last ? j + k : last;
+        lt_real zx = (lt_real)p->x[i], zy = (lt_real)p->y[i];
+        lt_real ux = zx - x, uy = zy - y;
+        if (j + k <= last && ux * ux + uy * uy >= r2) { /* the circle is crossed here */
+            lt_real ax = px - x, ay = py - y, dx = zx - px, dy = zy - py;
+            lt_real a = dx * dx + dy * dy;
+            lt_real b = LT_C(2.0) * (ax * dx + ay * dy);
+            lt_real cc = ax * ax + ay * ay - r2;
+            lt_real disc = b * b - LT_C(4.0) * a * cc;
+            if (disc < LT_C(0.0)) disc = LT_C(0.0);
+            lt_real s = (-b + LT_SQRT(disc)) / (LT_C(2.0) * a);
+            *cx = px + s * dx, *cy = py + s * dy;
+            return;
+        }
+        *cx = zx, *cy = zy;
+        px = zx, py = zy;
+    }
+}
+
+static lt_real pursuit_lookahead(const pursuit_params *c, lt_real v)
+{
+    if (!c->use_velocity_scaled_lookahead_dist) return c->lookahead_dist;
+    lt_real scaled = c->lookahead_time * LT_FABS(v);
+    if (scaled < c->min_lookahead_dist) scaled = c->min_lookahead_dist; /* np.maximum */
+    if (c->max_lookahead_dist < scaled) scaled = c->max_lookahead_dist; /* np.minimum */
+    return scaled;
+}
+
+static lt_real pursuit_regulate(const pursuit_params *c, lt_real v, lt_real kappa)
+{
+    if (!c->use_regulated_linear_velocity_scaling) return v;
+    lt_real r_min = c->regulated_linear_scaling_min_radius;
+    int tight = LT_FABS(kappa) * r_min > LT_C(1.0); /* R = 1/|kappa| < r_min */
+    lt_real scaled = tight ? v / (LT_FABS(kappa) * r_min) : v;
+    if (scaled < c->regulated_linear_scaling_min_speed)
+        scaled = c->regulated_linear_scaling_min_speed;
+    return v < scaled ? v : scaled; /* never above the path's speed */
+}
+
+void pursuit_step(const pursuit_params *c, int *segment, lt_real x, lt_real y, lt_real th,
+                  const lt_path *p, lt_real *V, lt_real *W)
+{
+    lt_real t, qx, qy, heading, kappa_path, v, cx, cy;
+    path_project(p, x, y, segment, &t, &qx, &qy);
+    path_motion(p, *segment, t, th, &heading, &kappa_path, &v);
+    path_lookahead(p, x, y, *segment, qx, qy, pursuit_lookahead(c, v), &cx, &cy);
+    lt_real co = LT_COS(th), sn = LT_SIN(th);
+    lt_real xL = co * (cx - x) + sn * (cy - y);
+    lt_real yL = -sn * (cx - x) + co * (cy - y);
+    lt_real d2 = xL * xL + yL * yL;
+    lt_real kappa = d2 > PATH_SEGMENT_MIN2 ? LT_C(2.0) * yL / d2 : LT_C(0.0);
+    *V = pursuit_regulate(c, v, kappa);
+    *W = *V * kappa;
+    if (c->use_rotate_to_heading) {
+        lt_real angle = LT_ATAN2(yL, xL);
+        if (LT_FABS(angle) > c->rotate_to_heading_min_angle) {
+            *V = LT_C(0.0);
+            *W = (angle > LT_C(0.0) ? LT_C(1.0) : LT_C(-1.0)) * c->rotate_to_heading_angular_vel;
+        }
+    }
+}

@@ -58,4 +58,23 @@ void path_motion(const lt_path *p, int j, lt_real t, lt_real theta, lt_real *hea
 void stanley_step(const stanley_params *c, int *segment, lt_real x, lt_real y, lt_real theta,
                   const lt_path *p, lt_real *V, lt_real *W);
 
+/* Pure pursuit and Nav2's Regulated Pure Pursuit (Nav2's parameter names) */
+#define PATH_LOOKAHEAD_SAMPLES 200 /* samples searched past the projection for the carrot */
+typedef struct {
+    lt_real lookahead_dist, lookahead_time, min_lookahead_dist, max_lookahead_dist;
+    lt_real regulated_linear_scaling_min_radius, regulated_linear_scaling_min_speed;
+    lt_real rotate_to_heading_min_angle, rotate_to_heading_angular_vel;
+    int use_velocity_scaled_lookahead_dist, use_regulated_linear_velocity_scaling;
+    int use_rotate_to_heading;
+} pursuit_params;
+
+/* the carrot: where the path, walked on from (qx, qy) on segment j, leaves the circle of
+ * radius Ld around (x, y) */
+void path_lookahead(const lt_path *p, lt_real x, lt_real y, int j, lt_real qx, lt_real qy,
+                    lt_real Ld, lt_real *cx, lt_real *cy);
+
+/* (regulated) pure pursuit: the segment of the last projection is its memory */
+void pursuit_step(const pursuit_params *c, int *segment, lt_real x, lt_real y, lt_real theta,
+                  const lt_path *p, lt_real *V, lt_real *W);
+
 #endif /* LINTERP_TRACKERS_H */
