@@ -28,7 +28,7 @@ __all__ = [
 V_LAWS = ("paper", "arc", "lsq")
 # built-in controller families, in core.families.FAMILIES' order (tested)
 FAMILY_NAMES = (
-    "li", "vfo", "kanayama", "ramsete", "ltvlqr", "stanley", "pursuit", "rpp",
+    "li", "vfo", "kanayama", "ramsete", "ltvlqr", "stanley", "pursuit", "rpp", "ltvmpc",
 )  # fmt: skip
 # every plant kind a config may name; "mujoco" is built lazily (optional extra)
 PLANTS = ("pioneer", "mobilesim", "kinematic", "mujoco")

@@ -103,3 +103,23 @@ def test_parameter_formats_name_the_home_project_parameters(tables, kind, tmp_pa
     names = ("b", "zeta") if kind == "ramsete" else ("q_x", "q_y", "q_heading", "r_v", "r_omega")
     assert params["controller"] == kind
     assert {n: params[n] for n in names} == res.spec.gains
+
+
+def test_mpc_export_refuses_c_in_one_line_and_writes_parameters(tmp_path):
+    pytest.importorskip("osqp", reason="the 'mpc' extra (osqp) is not installed")
+    from helpers import small_config
+
+    from linterp.errors import LinterpError
+    from linterp.io.results import write_tune
+    from linterp.tuning import tune
+
+    cfg = small_config("simulation.n_steps=20")
+    res = tune(cfg, 0, n=2, seed=3, jobs=1, controller="ltvmpc", backend="sequential")
+    table = write_tune(res, tmp_path)
+    with pytest.raises(LinterpError) as err:
+        export_controller(table, out_dir=tmp_path / "c")
+    assert "\n" not in str(err.value) and "no C export" in str(err.value)
+    assert not (tmp_path / "c").exists()
+    out = export_controller(table, out_dir=tmp_path / "p", lang="toml")
+    text = out.files[0].read_text()
+    assert 'controller = "ltvmpc"' in text and "q_heading = " in text

@@ -25,6 +25,7 @@ from .baselines import VFO, Kanayama
 from .controllers import LinearInterpolation
 from .gains import gains_from_pair, roots_from_uniform
 from .ltvlqr import LQR_DEFAULTS, LTVLQR
+from .mpc import LTVMPC
 from .paths import RPP_DEFAULTS, PurePursuit, Stanley
 from .trackers import Ramsete
 
@@ -40,6 +41,7 @@ __all__ = [
     "STANLEY_FAMILY",
     "PURSUIT_FAMILY",
     "RPP_FAMILY",
+    "LTVMPC_FAMILY",
     "family",
 ]
 
@@ -352,6 +354,26 @@ RPP_FAMILY = ControllerFamily(
     uses_v_law=False,
 )
 
+
+def _ltvmpc_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return LTVMPC(*(draws[:, j] for j in range(5)), Ts)
+
+
+# LTV-MPC with 1.5 s of preview (15 samples at 0.1 s), the Pioneer's limits of Sec. 5 as
+# constraints, the same Bryson tolerances as LTV-LQR; needs the 'mpc' extra (OSQP).
+LTVMPC_FAMILY = ControllerFamily(
+    name="ltvmpc",
+    description="LTV-MPC with preview (OSQP): Bryson tolerances ~ U, as ltvlqr",
+    draw_columns=_ltvlqr_columns,
+    sample=_uniform_columns,
+    build=_ltvmpc_build,
+    ranges=dict(LTVLQR_FAMILY.ranges),
+    units=dict(LTVLQR_FAMILY.units),
+    stream=9,
+    uses_p=False,
+    uses_v_law=False,
+)
+
 FAMILIES: dict[str, ControllerFamily] = {
     f.name: f
     for f in (
@@ -363,6 +385,7 @@ FAMILIES: dict[str, ControllerFamily] = {
         STANLEY_FAMILY,
         PURSUIT_FAMILY,
         RPP_FAMILY,
+        LTVMPC_FAMILY,
     )  # fmt: skip
 }
 

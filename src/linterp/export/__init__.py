@@ -82,6 +82,14 @@ def _check(lang: str, precision: str) -> None:
         raise LinterpError(f"precision must be one of {', '.join(PRECISIONS)}; got {precision!r}")
 
 
+def _refuse_c(spec, lang: str) -> None:
+    """One line for a family whose law has no C step (its parameters still export)."""
+    from linterp.export.trackers import PARAMS_ONLY
+
+    if lang == "c" and spec.kind in PARAMS_ONLY:
+        raise LinterpError(PARAMS_ONLY[spec.kind])
+
+
 def render(spec, lang: str, precision: str = "double", node_name: str | None = None):
     """({file name: text or bytes}, golden or None) of an export, without writing anything."""
     from linterp import __version__
@@ -138,6 +146,7 @@ def export_controller(
     if node_name is not None and lang != "yaml":
         raise LinterpError(f"node_name applies to lang='yaml' only; got lang={lang!r}")
     spec = load_spec(table_path, sim=sim, best=best, options=options)
+    _refuse_c(spec, lang)
     files, golden = render(spec, lang, precision, node_name)
     d = ensure_writable_dir(out_dir, "--out")
     mode = 0o666 & ~_umask()

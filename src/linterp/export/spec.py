@@ -21,7 +21,7 @@ import numpy as np
 from linterp.core.controllers import HOLD
 from linterp.errors import LinterpError
 from linterp.export.trackers import KINDS as TRACKER_KINDS
-from linterp.export.trackers import gains_names
+from linterp.export.trackers import PARAMS_ONLY, gains_names
 
 __all__ = ["ExportSpec", "load_spec", "KINDS"]
 
@@ -32,6 +32,7 @@ KINDS = {
     "kanayama": ("linterp_kanayama", "kanayama"),
 }
 KINDS.update(TRACKER_KINDS)
+KINDS.update({k: (f"linterp_{k}", k) for k in PARAMS_ONLY})
 
 # LinearInterpolation keywords an export may add (anti-windup: our extension, not the
 # paper's; tuning never uses them, so the default is the tuned controller itself)
@@ -81,7 +82,7 @@ class ExportSpec:
             return VFO([g["k_p"]], [g["k_a"]], self.Ts)
         if self.kind == "kanayama":
             return Kanayama([g["K_x"]], [g["K_y"]], [g["K_theta"]], self.Ts)
-        if self.kind in TRACKER_KINDS:
+        if self.kind in TRACKER_KINDS or self.kind in PARAMS_ONLY:
             from linterp.core.families import FAMILIES
 
             row = np.array([[g[n] for n in gains_names(self.kind)]])
@@ -175,7 +176,7 @@ def load_spec(
         draw = meta.get("draw_columns") or [f"r{j}" for j in range(1, p + 2)]  # rho, phi: a pair
     else:
         names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
-        names = gains_names(kind) if kind in TRACKER_KINDS else names
+        names = gains_names(kind) if kind in TRACKER_KINDS or kind in PARAMS_ONLY else names
         gains = {g: float(row[g]) for g in names}
         draw = [c for c in df.columns if c not in _NOT_DRAWS]
     opts = _li_options(options)

@@ -8,9 +8,30 @@ golden test and the README's control loop. Both trackers keep one number of memo
 
 from __future__ import annotations
 
-__all__ = ["COPIED", "GLUE", "KINDS", "LOOP", "NAMES", "TITLES", "gains_names", "params_lines"]
+__all__ = [
+    "COPIED",
+    "GLUE",
+    "KINDS",
+    "LOOP",
+    "NAMES",
+    "PARAMS_ONLY",
+    "TITLES",
+    "gains_names",
+    "params_lines",
+]
 
 KINDS = {"ramsete": ("linterp_ramsete", "ramsete"), "ltvlqr": ("linterp_ltvlqr", "ltvlqr")}
+# the trackers whose parameters an export writes but whose law has no C step
+PARAMS_ONLY = {
+    "ltvmpc": "the ltvmpc controller has no C export (it solves a QP with OSQP every sample); "
+    "export its parameters with --lang json, toml or yaml",
+    "stanley": "the stanley controller has no C export yet (its step reads the whole path); "
+    "export its parameters with --lang json, toml or yaml",
+    "pursuit": "the pursuit controller has no C export yet (its step reads the whole path); "
+    "export its parameters with --lang json, toml or yaml",
+    "rpp": "the rpp controller has no C export yet (its step reads the whole path); "
+    "export its parameters with --lang json, toml or yaml",
+}
 _FILES = ("lt_real.h", "linterp_baselines.h", "linterp_trackers.h", "linterp_trackers.c")
 COPIED = {"ramsete": _FILES, "ltvlqr": _FILES}
 TITLES = {"ramsete": "RAMSETE tracking controller (WPILib RamseteController)",
@@ -19,9 +40,17 @@ NAMES = {"ramsete": "ramsete_params", "ltvlqr": "ltvlqr_params"}
 
 
 def gains_names(kind: str) -> tuple[str, ...]:
+    """The parameter columns of a tracker's tuning table, in its constructor's order."""
     from linterp.core.ltvlqr import LQR_DEFAULTS
+    from linterp.core.paths import RPP_DEFAULTS
 
-    return ("b", "zeta") if kind == "ramsete" else tuple(LQR_DEFAULTS)
+    if kind == "ramsete":
+        return ("b", "zeta")
+    if kind == "stanley":
+        return ("k_e", "k_s", "k_h", "d")
+    if kind in ("pursuit", "rpp"):
+        return tuple(RPP_DEFAULTS)
+    return tuple(LQR_DEFAULTS)
 
 
 def params_lines(spec, literal) -> tuple[list[str], str]:

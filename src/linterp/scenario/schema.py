@@ -243,7 +243,8 @@ _BASE: dict[str, dict[str, Field]] = {
         "name": Field(
             "str",
             "li",
-            "controller family to tune: li, vfo, kanayama, ramsete, ltvlqr, stanley, pursuit, rpp",
+            "controller family to tune: li, vfo, kanayama, ramsete, ltvlqr, stanley, pursuit, rpp, "
+            "ltvmpc",
         ),
         "v_law": Field("str", "lsq", "linear-velocity law (docs/reproduction.md)", choices=V_LAWS),
         "theta_ref0": Field("str", "state", "θ_ref,0", choices=("state", "tangent")),
