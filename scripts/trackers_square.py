@@ -20,6 +20,7 @@ from linterp.core.baselines import VFO, Kanayama
 from linterp.core.controllers import LinearInterpolation
 from linterp.core.ltvlqr import LQR_DEFAULTS, LTVLQR
 from linterp.core.mpc import LTVMPC
+from linterp.core.pathmetrics import path_metrics
 from linterp.core.paths import RPP_DEFAULTS, PurePursuit, Stanley
 from linterp.core.trackers import Ramsete
 from linterp.native.loop import closed_loop
@@ -73,10 +74,11 @@ def main() -> None:
     scen = experiment_scenario("square", cfg)
     Ts, ref = scen.reference.Ts, scen.reference
     side, speed = cfg.get("experiments.square.side"), cfg.get("experiments.square.speed")
-    print(
-        "| controller | time-indexed peak after corner 1, 2, 3 (m) | distance to the path, peak after corner 1, 2, 3 (m) | C^Φ (eq. 25) | ms per step |"
-    )
-    print("|---|---|---|---|---|")
+    head = ["controller", "time-indexed peak after corner 1, 2, 3 (m)",
+            "distance to the path, peak after corner 1, 2, 3 (m)", "C^Φ (eq. 25)",
+            "cross-track RMS / P95 (m)", "lag mean (m)", "time to complete (s)", "ms per step"]  # fmt: skip
+    print("| " + " | ".join(head) + " |")
+    print("|" + "---|" * len(head))
     for name, ctrl in controllers(cfg, Ts, [int(h) for h in args.horizons.split(",")]).items():
         t0 = time.perf_counter()
         res = closed_loop(ctrl, scen.run_plant(), ref, scen.pose0, scen.n_steps,
@@ -88,7 +90,10 @@ def main() -> None:
         peaks = (
             ", ".join(f"{p:.3f}" for p in pk[:3]) + " | " + ", ".join(f"{p:.3f}" for p in pk[3:])
         )
-        print(f"| {name} | {peaks} | {res.metrics()['cost'][0]:.3g} | {ms:.3f} |")
+        g = {k: float(v[0]) for k, v in path_metrics(res.states, ref).items()}
+        geo = f"{g['cross_track_rms']:.3f} / {g['cross_track_p95']:.3f} | {g['lag_mean']:.3f}"
+        geo += f" | {g['time_to_complete']:.1f}"
+        print(f"| {name} | {peaks} | {res.metrics()['cost'][0]:.3g} | {geo} | {ms:.3f} |")
 
 
 if __name__ == "__main__":
