@@ -33,16 +33,17 @@ from linterp.scenario import Scenario
 
 pytestmark = needs_cc
 KINDS = ["ramsete", "ltvlqr"]
+PATHS = ["stanley", "pursuit", "rpp"]  # the path followers: golden replay, no ctypes loop
 
 
 @pytest.fixture(scope="module")
 def tables(tmp_path_factory):
     d = tmp_path_factory.mktemp("tracker_tables")
-    return {k: make_table(d / k, k, 0, "lsq") for k in KINDS}
+    return {k: make_table(d / k, k, 0, "lsq") for k in KINDS + PATHS}
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", KINDS + PATHS)
 def test_golden_replay(tables, kind, precision, tmp_path):
     res = export_controller(tables[kind], out_dir=tmp_path, precision=precision)
     proc = run_golden_test(tmp_path, res.spec, precision)
@@ -66,14 +67,15 @@ def test_closed_loop_matches_python(tables, kind, tmp_path):
         assert gap <= bound, (precision, gap)
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", KINDS + PATHS)
 def test_golden_fails_for_a_wrong_parameter(tables, kind, tmp_path):
     res = export_controller(tables[kind], out_dir=tmp_path)
     c = tmp_path / "linterp_params.h"
     text = c.read_text()
-    if kind == "ramsete":
-        lit = repr(res.spec.gains["b"])
-        new = repr(res.spec.gains["b"] * (1 + 1e-9))
+    first = {"ramsete": "b", "stanley": "k_e", "pursuit": "lookahead_dist", "rpp": "lookahead_time"}
+    if kind in first:
+        value = res.spec.gains[first[kind]]
+        lit, new = repr(value), repr(value * (1 + 1e-6))
     else:  # K_x of the gains table (the same at every v_r: every row changes)
         K = res.spec.controller().table[0, 0, 0, 0]
         lit, new = repr(float(K)), repr(float(K) * (1 + 1e-9))
@@ -96,11 +98,14 @@ def test_tracker_source_is_strict_c99_in_both_precisions(tmp_path):
             assert called and all(name.endswith("f") for name in called), called
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", KINDS + PATHS)
 def test_parameter_formats_name_the_home_project_parameters(tables, kind, tmp_path):
+    from linterp.core.paths import RPP_DEFAULTS
+
     res = export_controller(tables[kind], out_dir=tmp_path, lang="json")
     params = json.loads(res.files[0].read_text())
-    names = ("b", "zeta") if kind == "ramsete" else ("q_x", "q_y", "q_heading", "r_v", "r_omega")
+    names = {"ramsete": ("b", "zeta"), "ltvlqr": ("q_x", "q_y", "q_heading", "r_v", "r_omega"),
+             "stanley": ("k_e", "k_s", "k_h", "d")}.get(kind, tuple(RPP_DEFAULTS))  # fmt: skip
     assert params["controller"] == kind
     assert {n: params[n] for n in names} == res.spec.gains
 

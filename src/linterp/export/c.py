@@ -185,4 +185,6 @@ def generate_c(spec, precision: str, version: str) -> dict[str, str | bytes]:
     files["test_golden.c"] = test_golden_c(spec.kind, spec.p, TOLERANCE)
     files["bench.c"] = bench_c(spec.kind, spec.p)
     files["Makefile"] = makefile(COPIED[spec.kind], build_flags(spec, precision), precision)
+    if spec.kind in trackers.PATHS:
+        files[trackers.PATH_HEADER] = trackers.path_header(spec)
     return files

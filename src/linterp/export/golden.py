@@ -77,6 +77,8 @@ def state_columns(kind: str, p: int) -> list[str]:
         return ["state_theta_a"]
     if kind in ("kanayama", "ramsete", "ltvlqr"):
         return ["state_theta_r"]
+    if kind in ("stanley", "pursuit", "rpp"):
+        return ["state_segment"]
     return ["state_theta_ref"] + [f"state_U{j + 1}_{c}" for j in range(p) for c in "xyt"]
 
 
@@ -99,7 +101,8 @@ def _f32(a):
 
 def one_step_f32(controller, poses, reference, memory):
     """(V, W) of every step n alone, from its memory and inputs rounded to float32."""
-    ref32 = _rounded(reference, poses.shape[1])
+    # the whole reference: a path follower's step reads all of it, the others n and n + 1
+    ref32 = _rounded(reference, reference.x.shape[0] - 1)
     p32 = _f32(poses)
     V = np.empty(poses.shape[1])
     W = np.empty(poses.shape[1])

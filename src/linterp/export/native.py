@@ -131,7 +131,10 @@ class NativeController:
 
     def __init__(self, library: str | Path, spec, precision: str = "double"):
         from linterp.export.c import COPIED
+        from linterp.export.trackers import PATHS
 
+        if spec.kind in PATHS:
+            raise LinterpError(f"no ctypes wrapper for the path follower {spec.kind}'s C step")
         real = ctypes.c_double if precision == "double" else ctypes.c_float
         self.Ts = spec.Ts
         self.batch = 1

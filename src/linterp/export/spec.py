@@ -83,10 +83,9 @@ class ExportSpec:
         if self.kind == "kanayama":
             return Kanayama([g["K_x"]], [g["K_y"]], [g["K_theta"]], self.Ts)
         if self.kind in TRACKER_KINDS or self.kind in PARAMS_ONLY:
-            from linterp.core.families import FAMILIES
+            from linterp.export.trackers import controller
 
-            row = np.array([[g[n] for n in gains_names(self.kind)]])
-            return FAMILIES[self.kind].build(row, 0, self.Ts, {})
+            return controller(self.kind, g, self.Ts)
         K = np.array([[g[f"K{j + 1}"] for j in range(self.p)]]).reshape(1, self.p)
         return LinearInterpolation(
             k=np.array([g["k"]]),
