@@ -152,7 +152,8 @@ def params_header(spec, precision: str, version: str) -> str:
         include, ctype, step = "linterp_li.h", "li_params", "li_step"
         fields = _li_params(spec)
     elif spec.kind in trackers.KINDS:
-        include, ctype, step = "linterp_trackers.h", trackers.NAMES[spec.kind], f"{spec.kind}_step"
+        include, ctype = "linterp_trackers.h", trackers.NAMES[spec.kind]
+        step = trackers.STEPS[spec.kind]
         fields, pre = trackers.params_lines(spec, literal)
     else:
         include = "linterp_baselines.h"

@@ -132,6 +132,13 @@ def _hold_delta(config: dict) -> float:
     return float(HOLD * Scenario.from_config(config).reference.step_scale)
 
 
+def _gain_names(kind: str) -> tuple[str, ...]:
+    """The gain columns of a baseline's or a tracker's table."""
+    if kind in TRACKER_KINDS or kind in PARAMS_ONLY:
+        return gains_names(kind)
+    return ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
+
+
 # the table's columns that are neither draws nor gains (the last four: the run's identity)
 _NOT_DRAWS = {"sim", "cost", "iae", "ise", "effort", "status", "diverged_at", "p", "v_law",
               "controller", "scenario"}  # fmt: skip
@@ -174,9 +181,7 @@ def load_spec(
         gains = {"k": float(row["k"])} | {f"K{j}": float(row[f"K{j}"]) for j in range(1, p + 1)}
         draw = meta.get("draw_columns") or [f"r{j}" for j in range(1, p + 2)]  # rho, phi: a pair
     else:
-        names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
-        names = gains_names(kind) if kind in TRACKER_KINDS or kind in PARAMS_ONLY else names
-        gains = {g: float(row[g]) for g in names}
+        gains = {g: float(row[g]) for g in _gain_names(kind)}
         draw = [c for c in df.columns if c not in _NOT_DRAWS]
     opts = _li_options(options)
     if opts and kind != "li":
