@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from linterp.scenario.config import load_config
 from linterp.core.controllers import LinearInterpolation
 from linterp.io.results import atomic_path
 from linterp.scenario import Scenario
-from linterp.scenario.config import load_config
 
 CASES = [
     ("as tuned: μ = 1, calibrated track 0.711 m, 12 kg", []),
