@@ -24,6 +24,10 @@ from ..errors import LinterpError
 from .baselines import VFO, Kanayama
 from .controllers import LinearInterpolation
 from .gains import gains_from_pair, roots_from_uniform
+from .ltvlqr import LQR_DEFAULTS, LTVLQR
+from .mpc import LTVMPC
+from .paths import RPP_DEFAULTS, PurePursuit, Stanley
+from .trackers import Ramsete
 
 __all__ = [
     "ControllerFamily",
@@ -32,6 +36,12 @@ __all__ = [
     "LI_PAIR",
     "VFO_FAMILY",
     "KANAYAMA",
+    "LTVLQR_FAMILY",
+    "RAMSETE_FAMILY",
+    "STANLEY_FAMILY",
+    "PURSUIT_FAMILY",
+    "RPP_FAMILY",
+    "LTVMPC_FAMILY",
     "family",
 ]
 
@@ -202,7 +212,182 @@ KANAYAMA = ControllerFamily(
     uses_v_law=False,
 )
 
-FAMILIES: dict[str, ControllerFamily] = {f.name: f for f in (LI, VFO_FAMILY, KANAYAMA)}
+
+def _ramsete_columns(p: int) -> list[str]:
+    return ["b", "zeta"]
+
+
+def _ramsete_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return Ramsete(draws[:, 0], draws[:, 1], Ts)
+
+
+def _ltvlqr_columns(p: int) -> list[str]:
+    return list(LQR_DEFAULTS)
+
+
+def _ltvlqr_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return LTVLQR(*(draws[:, j] for j in range(5)), Ts)
+
+
+# WPILib's RamseteController: b > 0 and ζ in (0, 1), defaults 2.0 and 0.7; the ranges
+# span a decade and more around them (docs/trackers.md).
+RAMSETE_FAMILY = ControllerFamily(
+    name="ramsete",
+    description="RAMSETE (WPILib RamseteController): b, zeta ~ U",
+    draw_columns=_ramsete_columns,
+    sample=_uniform_columns,
+    build=_ramsete_build,
+    ranges={"b": (0.2, 20.0), "zeta": (0.05, 1.0)},
+    units={"b": "rad²/m²", "zeta": "1/rad"},
+    stream=4,
+    uses_p=False,
+    uses_v_law=False,
+)
+# WPILib's LTVUnicycleController: Bryson's rule from the tolerances, defaults
+# (0.0625 m, 0.125 m, 2.0 rad; 1.0 m/s, 2.0 rad/s); each range holds its default.
+LTVLQR_FAMILY = ControllerFamily(
+    name="ltvlqr",
+    description="LTV-LQR on the robot-frame error (WPILib LTVUnicycleController): tolerances ~ U",
+    draw_columns=_ltvlqr_columns,
+    sample=_uniform_columns,
+    build=_ltvlqr_build,
+    ranges={
+        "q_x": (0.01, 1.0),
+        "q_y": (0.01, 1.0),
+        "q_heading": (0.1, 4.0),
+        "r_v": (0.1, 4.0),
+        "r_omega": (0.1, 8.0),
+    },  # fmt: skip
+    units={"q_x": "m", "q_y": "m", "q_heading": "rad", "r_v": "m/s", "r_omega": "rad/s"},
+    stream=5,
+    uses_p=False,
+    uses_v_law=False,
+)
+
+
+def _stanley_columns(p: int) -> list[str]:
+    return ["k_e", "k_s", "k_h", "d"]
+
+
+def _stanley_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return Stanley(draws[:, 0], draws[:, 1], draws[:, 2], draws[:, 3], Ts)
+
+
+# Stanley for a unicycle (linterp's adaptation of Hoffmann et al. 2007): d may be 0 (the
+# axle itself), so its floor lies just below 0; Stanley refuses d < 0 with its message.
+STANLEY_FAMILY = ControllerFamily(
+    name="stanley",
+    description="Stanley path follower for a unicycle: k_e, k_s, k_h, d ~ U",
+    draw_columns=_stanley_columns,
+    sample=_uniform_columns,
+    build=_stanley_build,
+    ranges={"k_e": (0.1, 10.0), "k_s": (0.05, 2.0), "k_h": (0.5, 10.0), "d": (0.0, 0.5)},
+    floors={"d": -1e-12},
+    units={"k_e": "1/s", "k_s": "m/s", "k_h": "1/s", "d": "m"},
+    stream=6,
+    uses_p=False,
+    uses_v_law=False,
+)
+
+
+def _pursuit_columns(p: int) -> list[str]:
+    return ["lookahead_dist"]
+
+
+def _pursuit_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    rest = {k: v for k, v in RPP_DEFAULTS.items() if k != "lookahead_dist"}
+    return PurePursuit(lookahead_dist=draws[:, 0], **rest, Ts=Ts)
+
+
+_RPP_TUNED = [k for k in RPP_DEFAULTS if k != "lookahead_dist"]
+
+
+def _rpp_columns(p: int) -> list[str]:
+    return list(_RPP_TUNED)
+
+
+def _rpp_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return PurePursuit.regulated(Ts, **{k: draws[:, j] for j, k in enumerate(_RPP_TUNED)})
+
+
+# Plain pure pursuit: Nav2's RPP with every regulation off; only its fixed lookahead.
+PURSUIT_FAMILY = ControllerFamily(
+    name="pursuit",
+    description="pure pursuit (Nav2 RPP with every regulation off): lookahead_dist ~ U",
+    draw_columns=_pursuit_columns,
+    sample=_uniform_columns,
+    build=_pursuit_build,
+    ranges={"lookahead_dist": (0.1, 2.0)},
+    units={"lookahead_dist": "m"},
+    stream=7,
+    uses_p=False,
+    uses_v_law=False,
+)
+# Nav2's RegulatedPurePursuitController, every regulation on (no costmap here: no cost
+# regulation); each range holds Nav2's default.
+RPP_FAMILY = ControllerFamily(
+    name="rpp",
+    description="Regulated Pure Pursuit (Macenski et al. 2023, Nav2): its 7 parameters ~ U",
+    draw_columns=_rpp_columns,
+    sample=_uniform_columns,
+    build=_rpp_build,
+    ranges={
+        "lookahead_time": (0.3, 4.0),
+        "min_lookahead_dist": (0.1, 1.0),
+        "max_lookahead_dist": (0.3, 3.0),
+        "regulated_linear_scaling_min_radius": (0.1, 3.0),
+        "regulated_linear_scaling_min_speed": (0.02, 0.5),
+        "rotate_to_heading_min_angle": (0.2, 3.0),
+        "rotate_to_heading_angular_vel": (0.3, 3.0),
+    },  # fmt: skip
+    units={
+        "lookahead_time": "s",
+        "min_lookahead_dist": "m",
+        "max_lookahead_dist": "m",
+        "regulated_linear_scaling_min_radius": "m",
+        "regulated_linear_scaling_min_speed": "m/s",
+        "rotate_to_heading_min_angle": "rad",
+        "rotate_to_heading_angular_vel": "rad/s",
+    },  # fmt: skip
+    stream=8,
+    uses_p=False,
+    uses_v_law=False,
+)
+
+
+def _ltvmpc_build(draws: np.ndarray, p: int, Ts: float, options: Mapping[str, object]):
+    return LTVMPC(*(draws[:, j] for j in range(5)), Ts)
+
+
+# LTV-MPC with 1.5 s of preview (15 samples at 0.1 s), the Pioneer's limits of Sec. 5 as
+# constraints, the same Bryson tolerances as LTV-LQR; needs the 'mpc' extra (OSQP).
+LTVMPC_FAMILY = ControllerFamily(
+    name="ltvmpc",
+    description="LTV-MPC with preview (OSQP): Bryson tolerances ~ U, as ltvlqr",
+    draw_columns=_ltvlqr_columns,
+    sample=_uniform_columns,
+    build=_ltvmpc_build,
+    ranges=dict(LTVLQR_FAMILY.ranges),
+    units=dict(LTVLQR_FAMILY.units),
+    stream=9,
+    uses_p=False,
+    uses_v_law=False,
+)
+
+FAMILIES: dict[str, ControllerFamily] = {
+    f.name: f
+    for f in (
+        LI,
+        VFO_FAMILY,
+        KANAYAMA,
+        RAMSETE_FAMILY,
+        LTVLQR_FAMILY,
+        STANLEY_FAMILY,
+        PURSUIT_FAMILY,
+        RPP_FAMILY,
+        LTVMPC_FAMILY,
+    )  # fmt: skip
+}
 
 
 def family(name: str | ControllerFamily) -> ControllerFamily:

@@ -20,6 +20,8 @@ import numpy as np
 
 from linterp.core.controllers import HOLD
 from linterp.errors import LinterpError
+from linterp.export.trackers import KINDS as TRACKER_KINDS
+from linterp.export.trackers import PARAMS_ONLY, gains_names
 
 __all__ = ["ExportSpec", "load_spec", "KINDS"]
 
@@ -29,6 +31,8 @@ KINDS = {
     "vfo": ("linterp_vfo", "vfo"),
     "kanayama": ("linterp_kanayama", "kanayama"),
 }
+KINDS.update(TRACKER_KINDS)
+KINDS.update({k: (f"linterp_{k}", k) for k in PARAMS_ONLY})
 
 # LinearInterpolation keywords an export may add (anti-windup: our extension, not the
 # paper's; tuning never uses them, so the default is the tuned controller itself)
@@ -78,6 +82,10 @@ class ExportSpec:
             return VFO([g["k_p"]], [g["k_a"]], self.Ts)
         if self.kind == "kanayama":
             return Kanayama([g["K_x"]], [g["K_y"]], [g["K_theta"]], self.Ts)
+        if self.kind in TRACKER_KINDS or self.kind in PARAMS_ONLY:
+            from linterp.export.trackers import controller
+
+            return controller(self.kind, g, self.Ts)
         K = np.array([[g[f"K{j + 1}"] for j in range(self.p)]]).reshape(1, self.p)
         return LinearInterpolation(
             k=np.array([g["k"]]),
@@ -124,6 +132,13 @@ def _hold_delta(config: dict) -> float:
     return float(HOLD * Scenario.from_config(config).reference.step_scale)
 
 
+def _gain_names(kind: str) -> tuple[str, ...]:
+    """The gain columns of a baseline's or a tracker's table."""
+    if kind in TRACKER_KINDS or kind in PARAMS_ONLY:
+        return gains_names(kind)
+    return ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
+
+
 # the table's columns that are neither draws nor gains (the last four: the run's identity)
 _NOT_DRAWS = {"sim", "cost", "iae", "ise", "effort", "status", "diverged_at", "p", "v_law",
               "controller", "scenario"}  # fmt: skip
@@ -166,8 +181,7 @@ def load_spec(
         gains = {"k": float(row["k"])} | {f"K{j}": float(row[f"K{j}"]) for j in range(1, p + 1)}
         draw = meta.get("draw_columns") or [f"r{j}" for j in range(1, p + 2)]  # rho, phi: a pair
     else:
-        names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
-        gains = {g: float(row[g]) for g in names}
+        gains = {g: float(row[g]) for g in _gain_names(kind)}
         draw = [c for c in df.columns if c not in _NOT_DRAWS]
     opts = _li_options(options)
     if opts and kind != "li":

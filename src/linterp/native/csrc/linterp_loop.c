@@ -4,12 +4,17 @@
 
 #include "linterp_baselines.h"
 #include "linterp_plants.h"
+#include "linterp_trackers.h"
 
 typedef struct { /* one member's controller, whatever its kind */
     li_params li;
     li_state lis;
     vfo_params vfo;
     kanayama_params kan;
+    ramsete_params ram;
+    ltvlqr_params lqr;
+    stanley_params stan;
+    pursuit_params pp;
     lt_real memory; /* theta_a (VFO) or theta_r (Kanayama) */
 } member_ctrl;
 
@@ -17,6 +22,49 @@ typedef struct { /* one member's plant */
     pioneer_params pio;
     mobilesim_params ms;
 } member_plant;
+
+int lt_min_gains(int ctrl, int li_p)
+{
+    switch (ctrl) {
+    case LT_CTRL_LI: return 1 + li_p;
+    case LT_CTRL_VFO: return 2;
+    case LT_CTRL_KANAYAMA: return 3;
+    case LT_CTRL_RAMSETE: return 2;
+    case LT_CTRL_LTVLQR: return 2 + 6 * 2; /* dv, nv, then at least two table rows */
+    case LT_CTRL_STANLEY: return 4;
+    case LT_CTRL_PURSUIT: return 11; /* 8 parameters, 3 switches */
+    default: return 1;
+    }
+}
+
+/* the field's trackers: RAMSETE (b, zeta); LTV-LQR (dv, nv, the nv x 6 gains table) */
+static void init_tracker(const lt_loop *L, const double *g, member_ctrl *c)
+{
+    if (L->ctrl == LT_CTRL_RAMSETE) {
+        c->ram.b = g[0];
+        c->ram.zeta = g[1];
+        return;
+    }
+    if (L->ctrl == LT_CTRL_STANLEY) {
+        c->stan.k_e = g[0], c->stan.k_s = g[1], c->stan.k_h = g[2], c->stan.d = g[3];
+        return;
+    }
+    if (L->ctrl == LT_CTRL_PURSUIT) {
+        pursuit_params *q = &c->pp;
+        q->lookahead_dist = g[0], q->lookahead_time = g[1], q->min_lookahead_dist = g[2];
+        q->max_lookahead_dist = g[3], q->regulated_linear_scaling_min_radius = g[4];
+        q->regulated_linear_scaling_min_speed = g[5], q->rotate_to_heading_min_angle = g[6];
+        q->rotate_to_heading_angular_vel = g[7];
+        q->use_velocity_scaled_lookahead_dist = g[8] != 0.0;
+        q->use_regulated_linear_velocity_scaling = g[9] != 0.0;
+        q->use_rotate_to_heading = g[10] != 0.0;
+        return;
+    }
+    int nv = (int)g[1], room = (L->ng - 2) / 6;
+    c->lqr.dv = g[0];
+    c->lqr.nv = nv < 2 ? 2 : nv > room ? room : nv; /* never read outside the row */
+    c->lqr.K = g + 2;
+}
 
 static void init_ctrl(const lt_loop *L, int b, member_ctrl *c)
 {
@@ -28,6 +76,8 @@ static void init_ctrl(const lt_loop *L, int b, member_ctrl *c)
         for (int j = 0; j < c->li.p; j++) c->li.K[j] = g[1 + j];
         c->li.hold_delta = L->hold * L->ref_scale[L->ref_idx[b]];
         li_init(&c->lis, m0);
+    } else if (L->ctrl >= LT_CTRL_RAMSETE) {
+        init_tracker(L, g, c);
     } else if (L->ctrl == LT_CTRL_VFO) {
         c->vfo.k_p = g[0];
         c->vfo.k_a = g[1];
@@ -64,9 +114,24 @@ static void control(const lt_loop *L, const double *ref, int n, member_ctrl *c,
                 ref[stride + n + 1], V, W);
         return;
     }
+    if (L->ctrl == LT_CTRL_STANLEY || L->ctrl == LT_CTRL_PURSUIT) { /* path followers */
+        lt_path path = {ref, ref + stride, ref + 2 * stride, ref + 3 * stride,
+                        ref + 4 * stride, ref + 5 * stride, stride};
+        int segment = (int)c->memory;
+        if (L->ctrl == LT_CTRL_STANLEY)
+            stanley_step(&c->stan, &segment, s[0], s[1], s[2], &path, V, W);
+        else
+            pursuit_step(&c->pp, &segment, s[0], s[1], s[2], &path, V, W);
+        c->memory = segment;
+        return;
+    }
     lt_ref_sample r = {ref[n], ref[stride + n], ref[2 * stride + n], ref[3 * stride + n],
                        ref[4 * stride + n], ref[5 * stride + n]};
-    if (L->ctrl == LT_CTRL_VFO)
+    if (L->ctrl == LT_CTRL_RAMSETE)
+        ramsete_step(&c->ram, &c->memory, s[0], s[1], s[2], &r, V, W);
+    else if (L->ctrl == LT_CTRL_LTVLQR)
+        ltvlqr_step(&c->lqr, &c->memory, s[0], s[1], s[2], &r, V, W);
+    else if (L->ctrl == LT_CTRL_VFO)
         vfo_step(&c->vfo, &c->memory, s[0], s[1], s[2], &r, V, W);
     else
         kanayama_step(&c->kan, &c->memory, s[0], s[1], s[2], &r, V, W);
