@@ -537,3 +537,11 @@ def test_disturbance_figure_shows_every_seed(short_runs):
     lo, hi = min(whisk[0].get_ydata()), max(whisk[1].get_ydata())
     assert lo == pytest.approx(res.cost.min()) and hi == pytest.approx(res.cost.max())
     assert "median of 4 seeds" in fig._suptitle.get_text()
+
+
+def test_summary_tables_render(short_runs):
+    """Every table of summary.md has as many cells per row as its separator."""
+    from linterp.report.markdown import table_problems
+
+    text = short_runs[2].read_text()
+    assert table_problems(text) == [] and text.count("\n|---") >= 4

@@ -35,5 +35,5 @@ def report(
     """Table 1 and Fig. 2 of the paper from the tuning results: report.md, report.html, PNGs."""
     from ..report.api import report as run
 
-    rep = run(results=results, out=out, paper_law=paper_law, robust=robust, log=typer.echo)
-    typer.echo(f"wrote {rep}")
+    # the report logs each file it writes: report.md, report.html and every figure
+    run(results=results, out=out, paper_law=paper_law, robust=robust, log=typer.echo)

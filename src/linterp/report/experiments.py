@@ -23,6 +23,7 @@ from ..io.names import (
 )
 from ..io.results import read_frame
 from ..scenario.sec5 import EXPERIMENTS
+from .markdown import cell
 from .plots import pyplot, save_figure
 
 __all__ = [
@@ -475,7 +476,9 @@ def write_summary(out_dir: str | Path, experiments=EXPERIMENTS) -> Path:
         verdicts += [f"- {name}: {c}" for c in claims]
     if gains:
         lines += ["## Controllers", "", "| controller | gains | source |", "|---|---|---|"]
-        lines += [f"| {lab} | {leg} | {src} |" for lab, (leg, src) in sorted(gains.items())]
+        lines += [
+            f"| {lab} | {cell(leg)} | {cell(src)} |" for lab, (leg, src) in sorted(gains.items())
+        ]
         lines.append("")
     if headline:
         lines += _headline_table(headline)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .._files import atomic_path
 
-__all__ = ["markdown_to_html", "write_html"]
+__all__ = ["markdown_to_html", "superscripts", "write_html"]
 
 _MIME = {".png": "image/png", ".svg": "image/svg+xml", ".pdf": "application/pdf"}
 
@@ -68,11 +68,30 @@ def _embed(match: re.Match, base: Path) -> str:
     return f'{match.group(1)}"data:{mime};base64,{data}"'
 
 
+# a caret between a letter and a short exponent (C^Φ, s^−j, m^2): typeset as superscript
+_CARET = re.compile(r"(?<=[^\W_])\^([−-]?[^\W_]{1,3})(?![^\W_])")
+_TAG = re.compile(r"(<[^>]*>)")
+
+
+def superscripts(body: str) -> str:
+    """``C^Φ`` → ``C<sup>Φ</sup>`` in the text of an HTML fragment; tags, attributes and
+    ``<code>``/``<pre>`` contents are left as they are (a command line keeps its caret)."""
+    parts, literal = _TAG.split(body), 0
+    for i, part in enumerate(parts):
+        if i % 2:  # a tag
+            name = re.match(r"</?\s*(\w+)", part)
+            if name and name.group(1).lower() in ("code", "pre"):
+                literal += -1 if part.startswith("</") else 1
+        elif not literal:
+            parts[i] = _CARET.sub(r"<sup>\1</sup>", part)
+    return "".join(parts)
+
+
 def markdown_to_html(text: str, base: Path, title: str = "linterp report") -> str:
     """A complete HTML page of Markdown ``text``; images relative to ``base`` embedded."""
     from markdown_it import MarkdownIt
 
-    body = MarkdownIt("commonmark").enable("table").render(text)
+    body = superscripts(MarkdownIt("commonmark").enable("table").render(text))
     body = re.sub(r'(<img src=)"([^"]+)"', lambda m: _embed(m, base), body)
     return (
         '<!DOCTYPE html>\n<html lang="en">\n<head>\n<meta charset="utf-8">\n'

@@ -9,6 +9,7 @@ and n as the stable files, so the two laws see the same random roots) are made b
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -20,10 +21,20 @@ from ..io.names import find_tune_files, tune_filename
 from ..io.results import read_tune
 from .convergence import convergence_section
 from .html import write_html
+from .markdown import cell
 from .plots import PAPER_MINIMA, cost_vs_roots, fig2
 from .robust import robust_section
 
-__all__ = ["table1_rows", "paper_law_rows", "claims", "edge_note", "render", "make_report", "fmt"]
+__all__ = [
+    "table1_rows",
+    "paper_law_rows",
+    "claims",
+    "edge_note",
+    "render",
+    "make_report",
+    "fmt",
+    "written_files",
+]
 
 PAPER_K0 = 0.96  # Table 1: the gain that achieved the p = 0 minimum
 
@@ -290,7 +301,9 @@ def render(
     checked = claims(frames)
     if checked:
         lines += ["| claim | this run | holds |", "|---|---|---|"]
-        lines += [f"| {c['claim']} | {c['ours']} | {_yes(c['holds'])} |" for c in checked]
+        lines += [
+            f"| {cell(c['claim'])} | {cell(c['ours'])} | {_yes(c['holds'])} |" for c in checked
+        ]
     else:
         have = ", ".join(f"p = {p}" for p in sorted(frames))
         lines.append(
@@ -321,7 +334,7 @@ def _read_paper_law(results: Path, stable: dict[int, Path]) -> dict[int, tuple]:
         raise LinterpError(
             f"results '{results}' lacks {', '.join(missing)} (the literal paper V law); "
             "make them with 'linterp tune --v-law paper' (same config, seed and n), or "
-            "leave the paper law out of the report",
+            "leave the paper law out of the report with --no-paper-law",
             param="results",
         )
     return {p: (pfiles[p], *read_tune(pfiles[p], exact_rows=True)) for p in stable}
@@ -351,7 +364,7 @@ def make_report(
     *,
     paper_law: bool = True,
     robust: bool = True,
-    log: Callable[[str], None] = print,
+    log: Callable[[str], None] | None = print,
 ) -> Path:
     """Read ``tune_li_lsq_p*.parquet`` from ``results``, write ``report.md`` and figures
     into ``out``.
@@ -361,6 +374,7 @@ def make_report(
     files; without, the report depends on the Table 1 files alone (``make table1``).
     Every input is read before ``out`` is created: a bad file leaves no empty directory.
     """
+    log = log or (lambda _line: None)
     results = Path(results)
     files = find_tune_files(results)
     if not files:
@@ -395,5 +409,15 @@ def make_report(
     target = out / "report.md"
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
-    write_html(target)  # report.html beside it: self-contained, figures embedded
+    page = write_html(target)  # report.html beside it: self-contained, figures embedded
+    for path in written_files(target, page):
+        log(f"wrote {path}")
     return target
+
+
+def written_files(report_md: Path, report_html: Path) -> list[Path]:
+    """What one report wrote: report.md, report.html and every figure report.md links
+    (each figure of the report is drawn into its directory and linked once)."""
+    links = re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", report_md.read_text(encoding="utf-8"))
+    figures = [report_md.parent / name for name in dict.fromkeys(links) if "://" not in name]
+    return [report_md, report_html, *figures]

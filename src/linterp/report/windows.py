@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import LinterpError
 from ..io.names import experiment_run, experiment_runs_glob
+from .markdown import cell
 
 __all__ = ["window_rows", "claim_verdicts", "windows_markdown", "LABELS", "EXPERIMENTS"]
 
@@ -152,7 +153,7 @@ def windows_markdown(dirs: dict[str, str | Path], reach: float = 0.05, follow: f
     for name in EXPERIMENTS:
         if not any(any(Path(d).glob(experiment_runs_glob(name))) for d in dirs.values()):
             continue
-        lines += [f"### {name}", "", "| gains | controller | reached at (s) | |e| after reach: median / 95 % / max (m) | follows | whole | reach | common |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        lines += [f"### {name}", "", "| gains | controller | reached at (s) | \\|e\\| after reach: median / 95 % / max (m) | follows | whole | reach | common |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
         for src, d in dirs.items():
             if not any(Path(d).glob(experiment_runs_glob(name))):
                 continue
@@ -172,6 +173,6 @@ def windows_markdown(dirs: dict[str, str | Path], reach: float = 0.05, follow: f
     ]
     verdicts = {src: claim_verdicts(d, reach=reach, follow=follow) for src, d in dirs.items()}
     for i, c in enumerate(next(iter(verdicts.values()))):
-        cells = [f"**{v[i]['verdict']}**: {v[i]['reason']}" for v in verdicts.values()]
-        lines.append(f"| {c['claim']} | " + " | ".join(cells) + " |")
+        cells = [cell(f"**{v[i]['verdict']}**: {v[i]['reason']}") for v in verdicts.values()]
+        lines.append(f"| {cell(c['claim'])} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
