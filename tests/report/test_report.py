@@ -281,6 +281,7 @@ def test_report_html_in_headless_chromium(report, results_dir, tmp_path):
     }
     for m in ours.values():
         assert f"<td>{fmt(m)}</td>" in dom
+    assert "C<sup>Φ</sup>" in dom and "s<sup>−j</sup>" in dom  # exponents, not caret text
     # and a click on the header sorts the rows by that column (ascending)
     expected = ",".join(str(p) for p in sorted(ours, key=ours.get))
     assert f'data-order="{expected}"' in dom

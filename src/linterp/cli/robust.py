@@ -182,12 +182,34 @@ def validate(
     out: Annotated[Path, typer.Option(help="Directory for validate_{label}.parquet/.json.")] = Path(
         "results/robust"
     ),
+    worst: Annotated[
+        int | None, typer.Option(min=1, help="With --plot: how many worst scenarios (default 6).")
+    ] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            help="Draw the --worst scenarios: path, family, start, plant (.png/.svg/.pdf)."
+        ),
+    ] = None,
 ):
     """Held-out validation of tuned gains on fresh scenarios of a scenario set."""
     from ..api import validate as run
+
+    if worst is not None and plot is None:
+        from ..errors import LinterpError
+
+        raise LinterpError("--worst K draws a figure: give --plot FILE too")
+    if plot is not None:
+        from .simulate import _check_plot
+
+        _check_plot(plot)
 
     summary, path = run(gains=gains, scenario_set=scenario_set, sim=sim, best=best,
                         n_scenarios=n_scenarios, seed=seed, cost=cost,
                         reach_distance=reach_distance, threshold=threshold,
                         confidence=confidence, label=label, out=out)  # fmt: skip
     typer.echo(_validate_text(summary, path))
+    if plot is not None:
+        from .replay import plot_worst
+
+        plot_worst(summary, scenario_set, path.with_suffix(".parquet"), worst or 6, plot)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from enum import Enum
 from pathlib import Path
 from typing import Annotated
 
@@ -22,6 +23,8 @@ def _check_plot(plot: Path | None) -> None:
         ensure_writable_file(plot, "--plot")
         figure_format(plot, "--plot")
 
+
+Stream = Enum("Stream", {s: s for s in ("validation", "tuning")}, type=str)
 
 _Controller = Annotated[
     Family | None,
@@ -51,6 +54,24 @@ def simulate(
     ] = None,
     v_law: Annotated[VLaw | None, typer.Option("--v-law", help="Linear-velocity law.")] = None,
     sets: SetOpt = None,
+    scenario_set: Annotated[
+        str | None,
+        typer.Option(
+            "--scenario-set",
+            help="Rebuild a scenario of this set (nominal, offset, "
+            "robust or a TOML file) and run --gains on it.",
+        ),
+    ] = None,  # fmt: skip
+    scenario: Annotated[
+        int | None, typer.Option(help="With --scenario-set: the scenario index (validate's row).")
+    ] = None,
+    stream: Annotated[
+        Stream, typer.Option(help="With --scenario-set: validation (validate's) or tuning.")
+    ] = Stream.validation,
+    seed: Annotated[int, typer.Option(help="With --scenario-set: the set's seed.")] = 0,
+    reach_distance: Annotated[
+        float, typer.Option(help="With --scenario-set: reach distance of the cost, m.")
+    ] = 0.05,
 ):
     """One closed-loop run: the LI controller with given roots, or any family's gains from
     a tuning table (--gains, its best run, --best, or --sim N)."""
@@ -62,6 +83,16 @@ def simulate(
     if best and gains is None:
         raise LinterpError("--best needs --gains FILE")
     _check_plot(plot)
+    if scenario_set is not None or scenario is not None:
+        from .replay import check_replay_options, run_replay
+
+        if scenario_set is None:
+            raise LinterpError("--scenario needs --scenario-set NAME")
+        check_replay_options(scenario, gains, p, roots, controller, v_law, sets)
+        run_replay(
+            gains, scenario_set, scenario, sim, seed, stream.value, reach_distance, out, plot
+        )
+        return
     done = run(p=p, roots=roots, gains=gains, sim=sim, controller=value(controller),
                v_law=value(v_law), config=config, sets=sets or (), out=out)  # fmt: skip
     res, scen, ctrl, p = done.result, done.scenario, done.controller, done.p

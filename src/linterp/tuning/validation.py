@@ -95,10 +95,16 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     table["disturbance_bound"] = [s.disturbance_bound for s in scen]
     for k in METRIC_COLUMNS:  # the cost matrix's own per-scenario columns
         table[k] = res.matrix(k)[0]
-    table["status"] = np.where(table["diverged_at"] >= 0, "diverged", "ok")
+    # three outcomes: diverged, never within the reach distance (its reach cost is ∞), ok
+    table["status"] = np.where(
+        table["diverged_at"] >= 0,
+        "diverged",
+        np.where(table["reached_at"] < 0, "never_reached", "ok"),
+    )
     gains_txt = {g: float(res.matrix(g)[0, 0]) for g in res.gain_columns}
     summary.update(
         label=label or f"{gains.stem}", gains_file=str(gains), row=how, controller=controller, p=p,
+        sim=int(df["sim"].iloc[row]),
         gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
