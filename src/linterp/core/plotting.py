@@ -14,11 +14,19 @@ __all__ = ["run_figure"]
 
 
 def _zoom_inset(a, path, ref_path, t, err, robot: dict, ref: dict) -> None:
-    """An inset of (a) a few errors wide around the largest error, samples marked."""
+    """An inset of (a) a few errors wide around the largest error, samples marked. The
+    window is a true zoom, at most 15 % of the path's smaller extent: when the largest
+    error needs more (a robot that starts off the reference), the inset shows the largest
+    error that fits, or, if none does, that window around the largest error; so the inset
+    never spans more than the axes it sits in, and its connectors stay inside them."""
     x, y = path
     xr, yr = ref_path
-    i = int(np.nanargmax(err)) if err.size else 0
-    half = max(3 * float(err[i]), 1e-6)  # a window a few errors wide: the gap is visible
+    span = min(np.ptp(np.concatenate([x, xr])), np.ptp(np.concatenate([y, yr])))
+    cap = max(0.075 * span, 1e-6)  # the largest half-width of a zoom
+    fits = np.flatnonzero(3 * err <= cap)
+    big = int(np.nanargmax(err)) if err.size else 0
+    i = int(fits[np.argmax(err[fits])]) if fits.size and 3 * err[big] > cap else big
+    half = min(max(3 * float(err[i]), 1e-6), cap)  # a few errors wide: the gap is visible
     box = a.inset_axes([0.62, 0.05, 0.3, 0.42])
     box.plot(x, y, **(robot | {"lw": 1.4, "marker": ".", "ms": 4}))
     box.plot(xr, yr, **(ref | {"marker": "x", "ms": 4}))
@@ -50,13 +58,18 @@ def run_figure(result, run: int = 0, title: str = ""):
     ref = {"color": "k", "ls": "--", "lw": 1, "zorder": 3, "label": "reference"}
     a.plot(x, y, **robot)
     a.plot(xr, yr, **ref)
-    a.plot(x[0], y[0], "o", color="tab:green", mec="k", ms=6, zorder=4, label="start")
+    a.plot(x[0], y[0], "o", color="tab:green", mec="k", ms=6, zorder=4, label="robot start")
+    n_ctrl = end - 1 if k >= 0 else result.n_steps
+    back = np.flatnonzero(result.V[:n_ctrl, run] < 0)  # driven backwards: marked, not hidden
+    if back.size:
+        a.plot(x[back], y[back], ".", color="tab:orange", ms=4, zorder=5,
+               label=f"reversing (V < 0): {back.size} of {n_ctrl} samples")  # fmt: skip
     a.set(xlabel="x [m]", ylabel="y [m]")
     a.set_aspect("equal", adjustable="datalim")
-    a.set_title("(a) path; inset: around the largest error", fontsize=9)
     a.grid(True, alpha=0.3)
     err = np.hypot(ex, ey)
     _zoom_inset(a, (x, y), (xr, yr), t, err, robot, ref)
+    a.set_title("(a) path; inset: zoom around the largest error it can show", fontsize=9)
     # the legend outside the axes: inside it covered a peak of the path
     a.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     b.semilogy(t, np.maximum(err, 1e-9), color="tab:blue", label="|e|")
@@ -69,7 +82,6 @@ def run_figure(result, run: int = 0, title: str = ""):
                 fontsize=9)  # fmt: skip
     b.legend(fontsize=8, loc="lower right")
     b.grid(True, which="both", alpha=0.3)
-    n_ctrl = end - 1 if k >= 0 else result.n_steps
     c.plot(t[:n_ctrl], result.V[:n_ctrl, run], color="tab:purple", label="V [m/s]")
     c.plot(t[:n_ctrl], result.W[:n_ctrl, run], color="tab:brown", ls="--", label="W [rad/s]")
     c.set(xlabel="t [s]", ylabel="command")

@@ -72,8 +72,10 @@ def run_experiments(
     scenarios = {n: experiment_scenario(n, cfg, plant) for n in names}
     _check_results(results)
     if gains is not None and Path(gains).suffix != ".toml":  # which tuning (docs/robust-tuning.md)
-        from .gains import gains_directory
+        from .gains import check_robust_labels, gains_directory
 
+        if gains == "robust":
+            check_robust_labels(labels, results)
         results = gains_directory(gains, results)
     specs = resolve_specs(cfg, labels, results)
     out_dir = ensure_writable_dir(out)

@@ -8,7 +8,29 @@ from ..errors import LinterpError
 from ..io.names import robust_candidates
 from ..report.robust import export_best_gains
 
-__all__ = ["gains_directory", "gains_file_overrides"]
+__all__ = ["check_robust_labels", "gains_directory", "gains_file_overrides"]
+
+# the robust candidates table each Sec. 5 label takes its gains from (io.names.ROBUST_STEMS)
+_ROBUST_STEM_OF = {"C1": "li_p0", "C2": "li_p1", "C3": "li_p2", "C4": "vfo_p0", "C5": "kanayama_p0"}
+
+
+def check_robust_labels(labels, results: Path | None, scenario_set: str = "robust") -> None:
+    """``--gains robust`` runs only controllers that have robust gains: a label whose
+    candidates table is missing is refused (it would silently run with the config's
+    hand-set gains), naming the table and the command that makes it."""
+    base = (Path(results) if results is not None else Path("results")) / "robust"
+    missing = {
+        lab: base / f"tune_{scenario_set}_{_ROBUST_STEM_OF[lab]}_candidates.parquet"
+        for lab in labels
+        if not (base / f"tune_{scenario_set}_{_ROBUST_STEM_OF[lab]}_candidates.parquet").is_file()
+    }
+    if missing:
+        names = ", ".join(f"{lab} ({path.name})" for lab, path in missing.items())
+        raise LinterpError(
+            f"gains robust: no robust gains for {names} in '{base}'; tune them with 'linterp "
+            f"robust --scenario-set {scenario_set}', or leave them out with --controllers",
+            param="gains",
+        )
 
 
 def gains_directory(gains: str, results: Path | None, scenario_set: str = "robust") -> Path:

@@ -74,8 +74,8 @@ class ControllerSpec:
         """Legend text: family and gains."""
         if self.kind == "li":
             p = len(self.params.get("K", []))
-            gains = [f"k={self.params['k']:.3f}"] + [
-                f"K{j + 1}={v:.3f}" for j, v in enumerate(self.params.get("K", []))
+            gains = [f"k={self.params['k']:.3g}"] + [
+                f"K{j + 1}={v:.3g}" for j, v in enumerate(self.params.get("K", []))
             ]
             aw = self.options.get("antiwindup", "none")
             gate = self.options.get("gate")

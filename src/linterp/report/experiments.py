@@ -111,6 +111,9 @@ def _single_run_panels(ax, out: Path, name: str, labels: list[str]) -> dict:
         leg = meta.get("legend", lab)
         if k is not None:
             leg += f" [diverged at t = {df['t'].iloc[-1]:.1f} s, curves stop there: ×]"
+        back = (df["V"].to_numpy(float)[: len(df) - 1] < 0).nonzero()[0]  # driven backwards
+        if back.size:
+            leg += f" [reversing in {back.size} samples: ▼]"
         a.plot(df["x"], df["y"], lw=1.3, label=leg, **st)
         b.plot(df["t"], np.maximum(df["cum_cost"], _FLOOR_COST), lw=1.3, **st)
         c.plot(df["t"], np.maximum(np.abs(df["e_x"]), _FLOOR_ERR), lw=1.0, **st)
@@ -125,6 +128,9 @@ def _single_run_panels(ax, out: Path, name: str, labels: list[str]) -> dict:
             b.plot(last["t"], max(last["cum_cost"], _FLOOR_COST), **mark)
             c.plot(last["t"], max(abs(last["e_x"]), _FLOOR_ERR), **mark)
             d.plot(last["t"], max(abs(last["e_y"]), _FLOOR_ERR), **mark)
+        if back.size:  # after the curve and its ×, in the run's colour
+            a.plot(df["x"].iloc[back], df["y"].iloc[back], "v", ms=3, ls="none",
+                   color=st["color"], alpha=0.7, zorder=5)  # fmt: skip
     return meta
 
 
@@ -173,6 +179,34 @@ def _seeded_panels(ax, out: Path, name: str, labels: list[str]) -> dict:
     return meta
 
 
+def symlog_ticks(top: float, linthresh: float = 0.5) -> list[float]:
+    """Major ticks of a symmetric-log command axis reaching ±``top``: 0 and ±linthresh
+    bounding the linear part (so 0.3 m/s can be read against them), then one per decade up
+    to ``top`` (from 10, or 1 alone below 10); never a decade below linthresh, whose
+    labels would print on top of 0's."""
+    decades = [10.0**j for j in range(0, int(np.log10(max(top, 1.0))) + 1)]
+    if len(decades) > 1:  # 1 sits 0.3 decades above 0.5: its label would touch 0.5's
+        decades = decades[1:]
+    up = [linthresh, *decades]
+    return [-v for v in reversed(up)] + [0.0] + up
+
+
+def _command_scale(axis, linthresh: float = 0.5) -> str:
+    """Linear while the commands stay within ±2·linthresh; beyond (wind-up drives them far
+    past the others), symmetric log with readable ticks. Returns the title's note."""
+    lo, hi = axis.dataLim.intervaly
+    top = float(np.nanmax(np.abs([lo, hi]))) if np.isfinite([lo, hi]).all() else 0.0
+    if top <= 2 * linthresh:
+        return ""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+
+    axis.set_yscale("symlog", linthresh=linthresh, linscale=1.5)  # room for the linear part
+    axis.yaxis.set_major_locator(FixedLocator(symlog_ticks(top, linthresh)))
+    axis.yaxis.set_minor_locator(NullLocator())
+    axis.yaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    return f" (symlog: linear in ±{linthresh:g})"
+
+
 def experiment_figure(out_dir: str | Path, name: str, labels: list[str]):
     """The figure of one experiment, not saved (tests read its data): (a) paths, (b)
     cumulative cost, (c)/(d) errors, (e) V and (f) W; one style per controller, the
@@ -188,7 +222,8 @@ def experiment_figure(out_dir: str | Path, name: str, labels: list[str]):
     meta = panels(ax.ravel(), out, name, labels)
     ref, _ = read_frame(out / experiment_run(name, labels[0]))
     a.plot(ref["x_ref"], ref["y_ref"], label="reference", **REFERENCE_STYLE)
-    a.plot(ref["x_ref"].iloc[0], ref["y_ref"].iloc[0], "ko", ms=4, zorder=11)
+    a.plot(ref["x_ref"].iloc[0], ref["y_ref"].iloc[0], "ko", ms=4, zorder=11,
+           label="reference start (t = 0)")  # fmt: skip
     note = " (seeds)" if seeded else ""
     a.set(xlabel="x [m]", ylabel="y [m]", title=f"(a) reference and robot paths{note}")
     a.set_aspect("equal", adjustable="datalim")
@@ -205,12 +240,9 @@ def experiment_figure(out_dir: str | Path, name: str, labels: list[str]):
             axis.set_yscale("log")
             axis.set(xlabel="t [s]", ylabel=f"|{comp}| [m]",
                      title=f"({'c' if comp == 'e_x' else 'd'}) |{comp}| (log scale, floor 1e-6 m)")  # fmt: skip
-    if not seeded:  # wind-up drives the commands far past the others: symmetric log
-        for axis in (e, f):
-            axis.set_yscale("symlog", linthresh=0.5)
-    scale = "" if seeded else " (symlog: linear in ±0.5)"
-    e.set(xlabel="t [s]", ylabel="V [m/s]", title=f"(e) command V{note}{scale}")
-    f.set(xlabel="t [s]", ylabel="W [rad/s]", title=f"(f) command W{note}{scale}")
+    scales = {axis: "" if seeded else _command_scale(axis) for axis in (e, f)}
+    e.set(xlabel="t [s]", ylabel="V [m/s]", title=f"(e) command V{note}{scales[e]}")
+    f.set(xlabel="t [s]", ylabel="W [rad/s]", title=f"(f) command W{note}{scales[f]}")
     for axis in (a, b, c, d, e, f):
         axis.grid(True, alpha=0.3)
     # legend under the panels: inside (a) it would hide the paths

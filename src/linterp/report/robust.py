@@ -28,7 +28,14 @@ from ..io.results import read_tune, write_frame
 from .plots import pyplot, save_figure
 from .windows import windows_markdown
 
-__all__ = ["tuning_rows", "validation_rows", "plot_validation", "robust_section", "write_summary"]
+__all__ = [
+    "tuning_rows",
+    "validation_rows",
+    "ecdf_steps",
+    "plot_validation",
+    "robust_section",
+    "write_summary",
+]
 
 _NAMES = {"li": "LI", "vfo": "VFO (C4)", "kanayama": "Kanayama (C5)"}
 # validation pairs drawn in the figure: (label of the Table 1 file, label of the robust file)
@@ -94,40 +101,67 @@ def validation_rows(directory: str | Path) -> dict[str, dict]:
             s[f"{col}_median"] = float(np.quantile(v, 0.5, method="higher"))
             s[f"{col}_p95"] = float(np.quantile(v, 0.95, method="higher"))
         s["_costs"] = {c: table[c].to_numpy(dtype=float) for c in ("cost_reach", "cost_whole")}
+        s["_diverged"] = table["diverged_at"].to_numpy() >= 0
         out[s["label"]] = s
     return out
 
 
+_PAIR_COLOURS = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#D55E00")  # Okabe–Ito
+
+
+def ecdf_steps(c: np.ndarray, x_inf: float) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) of the empirical CDF of costs ``c`` as a step curve, every run counted:
+    a run with an infinite cost (diverged, never reached) is placed at ``x_inf``, so the
+    curve stays below 1 until there and the median is ∞ when more than half are."""
+    c = np.sort(np.where(np.isfinite(c), c, x_inf))
+    y = np.arange(1, c.size + 1) / c.size
+    return np.concatenate([[c[0]], c]), np.concatenate([[0.0], y])
+
+
+def _ecdf_panel(ax, vals: dict, pairs: list, cost: str) -> None:
+    finite = np.concatenate([vals[lab]["_costs"][cost] for _, t1, rb in pairs for lab in (t1, rb)])
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    lo, hi = (finite.min(), finite.max()) if finite.size else (1e-3, 1.0)
+    x_inf = hi * 30  # the ∞ column, right of every finite cost
+    for (name, t1, rb), colour in zip(pairs, _PAIR_COLOURS, strict=False):
+        for lab, ls, which in ((t1, "--", "Table 1"), (rb, "-", "robust")):
+            c = vals[lab]["_costs"][cost]
+            x, y = ecdf_steps(np.where(c > 0, c, lo), x_inf)
+            n_inf, n_div = int((~np.isfinite(c)).sum()), int(vals[lab]["_diverged"].sum())
+            ax.step(x, y, where="post", color=colour, ls=ls, lw=1.4,
+                    label=f"{name}, {which}: ∞ {n_inf}/{c.size} ({n_div} diverged)")  # fmt: skip
+    ax.axvspan(hi * 3, x_inf * 1.5, color="0.9", zorder=0)
+    ax.axhline(0.5, color="0.5", lw=0.8, ls=":")
+    ax.text(lo, 0.51, "median", fontsize=7, color="0.4", va="bottom")
+    ax.set_xscale("log")
+    ax.set_xlim(lo / 2, x_inf * 1.5)
+    ticks = [t for t in ax.get_xticks() if lo / 2 <= t <= hi * 3]
+    ax.set_xticks([*ticks, x_inf], [f"$10^{{{int(round(np.log10(t)))}}}$" for t in ticks] + ["∞"])
+    ax.minorticks_off()
+    ax.set_ylim(0, 1.02)
+    ax.set_ylabel("share of scenarios with cost ≤ x")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncols=2, frameon=False)
+
+
 def plot_validation(vals: dict[str, dict], target: str | Path) -> Path:
-    """Box plots (log axis) of the validation costs per controller, Table 1 vs robust gains."""
+    """Empirical CDFs (log cost axis) of the validation costs per controller, Table 1
+    gains (dashed) against robust gains (solid), every scenario counted: the runs that
+    diverged or never reached sit in the ∞ column, so a curve below 0.5 there means a
+    median of ∞."""
     plt = pyplot()
     pairs = [p for p in _PAIRS if p[1] in vals and p[2] in vals]
     if not pairs:
         raise LinterpError("vals holds no pair of Table 1 / robust validation files", param="vals")
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=False)
-    for ax, cost, title in zip(axes, ("cost_reach", "cost_whole"), ("eq. (25) from reach (0.05 m)", "eq. (25) whole run"), strict=True):  # fmt: skip
-        data, pos, colors, labels = [], [], [], []
-        for i, (name, t1, rb) in enumerate(pairs):
-            for j, (lab, col) in enumerate(((t1, "tab:gray"), (rb, "tab:blue"))):
-                c = vals[lab]["_costs"][cost]
-                fin = c[np.isfinite(c) & (c > 0)]
-                data.append(fin if fin.size else np.array([np.nan]))
-                pos.append(3 * i + j)
-                colors.append(col)
-                ax.text(3 * i + j, 1.02, f"∞:{int((~np.isfinite(c)).sum())}", transform=ax.get_xaxis_transform(), ha="center", fontsize=7)  # fmt: skip
-            labels.append((3 * i + 0.5, name))
-        bp = ax.boxplot(data, positions=pos, widths=0.8, whis=(5, 95), showfliers=True, patch_artist=True,
-                        flierprops={"markersize": 2})  # fmt: skip
-        for patch, col in zip(bp["boxes"], colors, strict=True):
-            patch.set_facecolor(col)
-            patch.set_alpha(0.6)
-        ax.set_yscale("log")
-        ax.set_xticks([x for x, _ in labels], [n for _, n in labels], rotation=20, fontsize=8)
-        ax.set_title(title, fontsize=10, pad=14)
-        ax.set_ylabel("cost per scenario (finite runs)")
-        ax.grid(True, axis="y", which="major", alpha=0.3)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6 + 0.25 * len(pairs)))
+    reach = next(iter(vals.values())).get("reach_distance", 0.05)
+    titles = (f"C^Φ of eq. (25) from reaching {reach:g} m", "C^Φ of eq. (25) over the whole run")
+    for ax, cost, title in zip(axes, ("cost_reach", "cost_whole"), titles, strict=True):
+        _ecdf_panel(ax, vals, pairs, cost)
+        ax.set_title(title.replace("C^Φ", "$C^{\\Phi}$"), fontsize=10)
+        ax.set_xlabel("cost per scenario $C^{\\Phi}$ [m²] (log; ∞: diverged or never reached)")
     n = next(iter(vals.values()))["n_scenarios"]
-    fig.suptitle(f"{n} fresh validation scenarios: Table 1 gains (gray) vs robust gains (blue); whiskers 5–95 %; ∞: runs never reached or diverged", fontsize=9)  # fmt: skip
+    fig.suptitle(f"{n} fresh validation scenarios: Table 1 gains (dashed) against robust gains (solid), every run counted", fontsize=10)  # fmt: skip
     fig.tight_layout()
     return save_figure(fig, Path(target), dpi=110)
 
