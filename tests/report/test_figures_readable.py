@@ -93,3 +93,50 @@ def test_experiment_figure_names_the_reference_start_and_reads_commands(tmp_path
             assert not ((np.abs(t) > 0) & (np.abs(t) < 0.5)).any()
         else:  # within ±1: linear, with matplotlib's ticks
             assert np.abs(axis.dataLim.intervaly).max() <= 1.0 and len(axis.get_yticks()) >= 3
+
+
+def _history(seeds: int):
+    import pandas as pd
+
+    rows = []
+    for seed in range(seeds):
+        best = np.minimum.accumulate(np.array([5.0, 3.0, 4.0, 1.0, 2.0]) * (1 + seed))
+        rows += [{"method": "random", "seed": seed, "n_sims": i + 1, "best_so_far": b,
+                  "case": "table1", "controller": "li", "p": 1, "objective": ""}
+                 for i, b in enumerate(best)]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("seeds", [1, 3])
+def test_convergence_draws_steps_and_names_the_cost(tmp_path, seeds, monkeypatch):
+    from linterp.report import convergence
+
+    figures = []
+    monkeypatch.setattr(convergence, "save_figure", lambda fig, path: figures.append(fig))
+    convergence.plot_convergence(_history(seeds), tmp_path / "c.png", "t")
+    ax = figures[0].axes[0]
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label().startswith("random")]
+    assert line.get_drawstyle() == "steps-post"  # best-so-far holds until a better one
+    want = "random (1 seed)" if seeds == 1 else f"random (median of {seeds} seeds)"
+    assert line.get_label() == want and "median of 1" not in line.get_label()
+    assert "C^{\\Phi}" in ax.get_ylabel()
+
+
+def test_fig2_panels_share_one_scale_and_roots_figure_says_roots(tmp_path, monkeypatch):
+    import pandas as pd
+
+    from linterp.report import plots
+
+    narrow = np.linspace(1.0, 3.0, 20)  # within a decade: alone it would be linear
+    wide = np.geomspace(1e-3, 1.0, 20)
+    fig = plots.fig2_figure({0: narrow, 1: wide}, "s")
+    assert [ax.get_yscale() for ax in fig.axes[:2]] == ["log", "log"]
+    fig = plots.fig2_figure({0: narrow, 1: narrow * 2}, "s")
+    assert [ax.get_yscale() for ax in fig.axes[:2]] == ["linear", "linear"]
+    figures = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figures.append(fig))
+    frame = pd.DataFrame({"k": np.linspace(0.88, 0.99, 20), "r1": np.linspace(0.88, 0.99, 20),
+                          "cost": wide})  # fmt: skip
+    plots.cost_vs_roots({0: frame}, tmp_path / "r.png", "s", 0.88)
+    title = figures[0]._suptitle.get_text()
+    assert "against the roots" in title and "the gains" not in title

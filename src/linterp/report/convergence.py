@@ -45,6 +45,7 @@ def read_histories(paths) -> object:
         df = table.to_pandas()
         df["controller"], df["p"], df["v_law"] = meta["controller"], meta["p"], meta["v_law"]
         df["case"] = meta.get("scenario_set") or meta.get("scenario", "")
+        df["objective"] = meta.get("objective") or ""  # a scenario set's robust objective
         frames.append(df)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
@@ -76,7 +77,7 @@ def _grid(df) -> np.ndarray:
     return np.unique(np.geomspace(lo, hi, 80).round().astype(np.int64))
 
 
-def _panel(ax, df, target: float | None) -> None:
+def _panel(ax, df, target: float | None, ylabel: str) -> None:
     for method in [m for m in _STYLE if m in set(df["method"])]:
         g = df[df["method"] == method]
         grid = _grid(g)
@@ -84,32 +85,41 @@ def _panel(ax, df, target: float | None) -> None:
         med = np.median(B, axis=0)
         colour, ls = _STYLE[method]
         seeds = B.shape[0]
-        ax.plot(grid, med, ls, color=colour, lw=1.6, label=f"{method} (median of {seeds})")
+        # best-so-far only changes at a candidate: a step held until the next one
+        label = f"{method} (1 seed)" if seeds == 1 else f"{method} (median of {seeds} seeds)"
+        ax.step(grid, med, where="post", ls=ls, color=colour, lw=1.6, label=label)
         if seeds > 1:
             # observed values only (no interpolation between a cost and +inf)
             q25 = np.percentile(B, 25, axis=0, method="lower")
             q75 = np.percentile(B, 75, axis=0, method="higher")
-            ax.fill_between(grid, q25, q75, color=colour, alpha=0.18, lw=0)
+            ax.fill_between(grid, q25, q75, color=colour, alpha=0.18, lw=0, step="post")
     if target is not None:
         ax.axhline(target, color="0.4", lw=0.8, ls=":", label=f"target {target:.4g}")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("simulations used")
-    ax.set_ylabel("best cost so far (log)")
+    ax.set_ylabel(ylabel)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
 
 
-def plot_convergence(df, path: str | Path, title: str, targets: dict | None = None) -> Path:
+COST_LABEL = r"best $C^{\Phi}$ so far, eq. (25) [m²] (log)"
+
+
+def plot_convergence(df, path: str | Path, title: str, targets: dict | None = None,
+                     ylabel: str = COST_LABEL) -> Path:  # fmt: skip
     """One panel per (case, controller, p): median and interquartile range over seeds of
-    the best cost against simulations used, one line per method."""
+    the best cost against simulations used, one step line per method. ``ylabel`` names
+    the cost (C^Φ for a Table 1 search, the robust objective for a scenario set)."""
     plt = pyplot()
     keys = sorted(df.groupby(["case", "controller", "p"]).groups)
     fig, axes = plt.subplots(1, len(keys), figsize=(4.4 * len(keys), 3.8), squeeze=False)
     for ax, key in zip(axes[0], keys, strict=True):
         case, ctrl, p = key
         sel = (df["case"] == case) & (df["controller"] == ctrl) & (df["p"] == p)
-        _panel(ax, df[sel], (targets or {}).get(key))
+        obj = df.loc[sel, "objective"].iloc[0] if "objective" in df else ""
+        label = f"best {obj} over the scenarios so far (log)" if obj else ylabel
+        _panel(ax, df[sel], (targets or {}).get(key), label)
         ax.set_title(f"{case}: {ctrl} p = {p}", fontsize=9)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()

@@ -94,13 +94,20 @@ def _diverged_strip(ax, idx: np.ndarray, n: int) -> None:
                      color="tab:red")  # fmt: skip
 
 
-def _cost_panel(ax, cost: np.ndarray, letter: str, p: int) -> None:
+def _needs_log(costs) -> bool:
+    """Log scale when the finite costs are positive and some span more than a decade, as
+    they do for these runs; decided once per figure, so its panels share one kind of axis."""
+    fin = [c[np.isfinite(c)] for c in map(np.asarray, costs)]
+    fin = [c for c in fin if c.size]
+    return bool(fin) and all(c.min() > 0 for c in fin) and any(c.max() / c.min() > 10 for c in fin)
+
+
+def _cost_panel(ax, cost: np.ndarray, letter: str, p: int, log: bool | None = None) -> None:
     idx = np.arange(cost.size)
     ok = np.isfinite(cost)
     c = cost[ok]
     ax.plot(idx[ok], c, ".", ms=2.5, color="tab:blue", label=f"finite cost ({ok.sum()})")
-    # Log scale when the costs span more than a decade, as they do for these runs
-    log = bool(c.size and c.min() > 0 and c.max() / c.min() > 10)
+    log = _needs_log([cost]) if log is None else log and bool(c.size) and c.min() > 0
     if log:
         ax.set_yscale("log")
     if c.size:
@@ -176,7 +183,8 @@ def cost_vs_roots(frames: dict, path: str | Path, scenario: str, edge: float) ->
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=7)
         ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(f"Cost against the gains, with the sampling interval's lower edge\n{scenario}",
+    fig.suptitle(f"Cost against the roots (k = r1 for p = 0, the largest root for p ≥ 1), "
+                 f"with the sampling interval's lower edge\n{scenario}",
                  fontsize=10)  # fmt: skip
     fig.tight_layout()
     return save_figure(fig, path)
@@ -212,8 +220,9 @@ def fig2_figure(
     nrows = int(np.ceil(panels / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(11, 4.0 * nrows), squeeze=False)
     axes = axes.ravel()
+    log = _needs_log([np.asarray(costs[p], dtype=float) for p in ps])
     for i, p in enumerate(ps):
-        _cost_panel(axes[i], np.asarray(costs[p], dtype=float), letters[i], p)
+        _cost_panel(axes[i], np.asarray(costs[p], dtype=float), letters[i], p, log)
     _minima_panel(axes[len(ps)], costs, ps, paper, letters[len(ps)])
     for extra in axes[len(ps) + 1 :]:
         extra.set_visible(False)
