@@ -37,6 +37,7 @@ def robust_tune(
     overwrite: bool = False,
     progress=None,
     on_result: Callable | None = None,
+    on_start: Callable | None = None,
 ) -> list:
     """Robust tuning (docs/robust-tuning.md): n candidates per p (the budget of
     ``method``; the same draws as :func:`~linterp.api.tune` for ``random``), each on the
@@ -46,7 +47,7 @@ def robust_tune(
     clamp:b, backcalc) and ``max_saturated_share`` as for ``linterp robust``.
     Three tables per p in ``out`` (matrix, candidates, history; names:
     :func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
-    per p is returned.
+    per p is returned; ``on_start(spec)`` hears each p's run before it starts.
     """
     from .._files import ensure_writable_dir
     from ..tuning.robust_tune import run_robust
@@ -65,6 +66,8 @@ def robust_tune(
     stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
     runs = []
     for spec, stem in zip(specs, stems, strict=True):
+        if on_start is not None:
+            on_start(spec)
         with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
             ev = evaluator | {"progress": update}
             runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))

@@ -50,6 +50,7 @@ def tune(
     progress=None,
     log: Callable[[str], None] | None = None,
     on_result: Callable[[TuneRun], None] | None = None,
+    on_start: Callable | None = None,
 ) -> list[TuneRun]:
     """Monte Carlo tuning (paper Sec. 4.1): n random root sets per p, one table per p.
 
@@ -58,7 +59,8 @@ def tune(
     ``out`` chunk by chunk as the run goes (memory flat in n), with a checkpoint in
     ``out/<table stem>/`` that ``resume=True`` continues; an existing table is replaced
     only with ``overwrite``. ``progress(description, total, unit)`` is a context manager
-    yielding ``update(k)`` (k simulations done) or None. If the run stops (Ctrl-C, a full
+    yielding ``update(k)`` (k simulations done) or None; ``on_start(spec)`` hears each p's
+    :class:`~linterp.tuning.spec.RunSpec` before its run starts. If the run stops (Ctrl-C, a full
     disk, a failed chunk), the exception carries the p's
     :class:`~linterp.tuning.runs.RunFiles` as ``exc.run_files`` (what was kept, where).
     """
@@ -80,6 +82,8 @@ def tune(
             say(log, f"note: --jobs {jobs} capped at {specs[0].jobs}, the cores available")
         for files in planned:
             if _report_files(files, log):
+                if on_start is not None:
+                    on_start(files.spec)
                 runs.append(_run_one(files, out_dir, progress, log))
                 if on_result is not None:
                     on_result(runs[-1])

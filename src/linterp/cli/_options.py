@@ -52,8 +52,12 @@ def value(choice) -> str | None:
 
 
 def shows(quiet: bool) -> bool:
-    """A progress bar is drawn on a terminal only, and not with --quiet."""
-    return not quiet and sys.stderr.isatty()
+    """A progress bar is drawn on a terminal only (stderr, where it is drawn), and not
+    with --quiet; a dumb terminal, which cannot erase a line, gets none."""
+    import os
+
+    dumb = os.environ.get("TERM", "").lower() in ("dumb", "unknown")
+    return not quiet and sys.stderr.isatty() and not dumb
 
 
 POpt = Annotated[str, typer.Option("--p", help="p (integrators): 2, a list 0,1,2, or 'all'.")]

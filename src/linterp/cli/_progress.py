@@ -12,6 +12,11 @@ def progress_bar(show: bool, description: str, total: int, unit: str = "sims"):
     if not show:
         yield None
         return
+    from rich.console import Console
+
+    # on stderr, the stream `shows` found to be a terminal: the summaries go to stdout, so
+    # a redirected stdout never holds a bar's last frame glued to the next line
+    console = Console(stderr=True)
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -35,6 +40,7 @@ def progress_bar(show: bool, description: str, total: int, unit: str = "sims"):
         TimeRemainingColumn(),
         transient=True,
         refresh_per_second=4,
+        console=console,
     ) as bar:
         task = bar.add_task(description, total=total, rate="")
 

@@ -35,7 +35,7 @@ from ._options import (
     VLawOpt,
     value,
 )
-from .tune import bars, run_guard
+from .tune import bars, echo_early, run_guard, wall_time_line
 
 __all__ = ["robust", "validate"]
 
@@ -44,16 +44,22 @@ def _fmt_gains(row, cols) -> str:
     return ", ".join(f"{c}={row[c]:.5g}" for c in cols)
 
 
+def robust_header(spec, scenario_set: str, n_scenarios: int, cost: str, objective: str,
+                  antiwindup: str | None) -> str:  # fmt: skip
+    """The run's line, printed as it starts: controller, p, set, n × S, seed, cost."""
+    return (
+        f"robust {spec.controller} p={spec.p} on scenario set '{scenario_set}': n={spec.n} × "
+        f"S={n_scenarios} (seed {spec.seed}), cost {cost}, objective {objective}, anti-windup "
+        f"{antiwindup or 'none'}, jobs={spec.jobs} ({spec.backend})"
+    )
+
+
 def robust_summary(run) -> str:
     """The lines printed for a finished p of robust tuning."""
     import numpy as np
 
     res, agg, meta, objective = run.result, run.candidates, run.meta, run.objective
-    lines = [
-        f"robust {res.controller} p={res.p} on scenario set '{res.set_name}': n={res.n} × S={res.n_scenarios} "
-        f"(seed {res.seed}), cost {meta['cost']}, objective {objective}, anti-windup {meta['antiwindup']}",
-        f"  feasible    {int(agg['feasible'].sum())}/{res.n}",
-    ]
+    lines = [f"  feasible    {int(agg['feasible'].sum())}/{res.n}"]
     for name in dict.fromkeys([objective, "mean", "cvar:0.9", "max"]):
         col = agg["objective"] if name == objective else agg[name]
         if not np.isfinite(col).any():
@@ -65,9 +71,8 @@ def robust_summary(run) -> str:
             f"  best {name:<10} {col.iloc[b]:.6g}  (sim {b}; {_fmt_gains(row, res.gain_columns)})"
         )
     mem = meta["peak_memory_mb"]
-    lines.append(
-        f"  wall time   {res.wall_time:.1f} s; peak memory {mem['self']:.0f} MB (workers {mem['children']:.0f} MB)"
-    )
+    lines.append(wall_time_line(res.wall_time))
+    lines.append(f"  peak memory {mem['self']:.0f} MB (workers {mem['children']:.0f} MB)")
     lines.append(f"  wrote       {run.path} (and _matrix.parquet, _history.parquet)")
     return "\n".join(lines)
 
@@ -136,7 +141,9 @@ def robust(
                     seed=seed, config=config, sets=sets or (), out=out, v_law=value(v_law),
                     controller=value(controller), jobs=jobs, chunk_size=chunk_size,
                     backend=backend.value, overwrite=overwrite, progress=bars(quiet),
-                    on_result=lambda r: typer.echo(robust_summary(r)))  # fmt: skip
+                    on_result=lambda r: typer.echo(robust_summary(r)),
+                    on_start=lambda spec: echo_early(robust_header(
+                        spec, scenario_set, n_scenarios, cost, objective, antiwindup)))  # fmt: skip
 
 
 def _validate_text(s: dict, path: Path) -> str:

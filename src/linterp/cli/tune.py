@@ -38,25 +38,55 @@ def _how(res) -> str:
     return f"compiled loop, {threads} threads" if threads else res.spec.backend
 
 
-def tune_summary(run) -> str:
-    """The lines printed for a finished p, from its :class:`TuneSummary`."""
+def tune_header(spec, how: str | None = None) -> str:
+    """The run's line: controller, p, n, seed, V law, scenario, jobs, how it is split."""
+    return (
+        f"tune {spec.controller} p={spec.p}  n={spec.n}  seed={spec.seed}  v_law={spec.v_law}  "
+        f"scenario={spec.scenario.name}  jobs={spec.jobs} ({how or spec.backend}, chunks of "
+        f"{spec.plan.chunk_size})"
+    )
+
+
+def echo_early(text: str) -> None:
+    """Print a line before the work; a stdout that refuses it (a full disk, a closed pipe)
+    is reported by the summary's print after the work, once the tables are safe."""
+    try:
+        typer.echo(text)
+    except OSError:
+        pass
+
+
+def wall_time_line(seconds: float, rate: str = "") -> str:
+    """The run's own wall time, and the command's since its process started (the
+    interpreter, the imports and the workers' start-up included)."""
+    from ._clock import since_start
+
+    return (
+        f"  wall time   {seconds:.2f} s{rate}; {since_start():.2f} s since the command "
+        "started (start-up included)"
+    )
+
+
+def tune_summary(run, header: bool = True) -> str:
+    """The lines printed for a finished p, from its :class:`TuneSummary` (without the
+    header line when it was printed as the run started)."""
     res, path = run.summary, run.path
     spec = res.spec
     params = ", ".join(f"{c}={v:.6g}" for c, v in res.best_params.items())
     roots = ",".join(f"{v:.6g}" for v in res.best_draws)
     sims = spec.n / res.wall_time if res.wall_time > 0 else float("inf")
     lines = [
-        f"tune {spec.controller} p={spec.p}  n={spec.n}  seed={spec.seed}  v_law={spec.v_law}  "
-        f"scenario={spec.scenario.name}  jobs={spec.jobs} ({_how(res)}, chunks of "
-        f"{spec.plan.chunk_size})",
+        tune_header(spec, _how(res)),
         f"  best    C^Φ = {res.best_cost:.6g}  (sim {res.best}; {params}; "
         f"{'/'.join(spec.draw_columns)} = {roots})",
         f"  median  C^Φ = {res.median:.6g}"
         + (f"   (finite runs: max {res.finite_max:.6g})" if res.finite_max is not None else ""),
         f"  diverged    {res.n_diverged}/{spec.n}",
-        f"  wall time   {res.wall_time:.2f} s  ({sims:.0f} simulations/s)",
+        wall_time_line(res.wall_time, f"  ({sims:.0f} simulations/s)"),
         f"  wrote       {path}",
     ]
+    if not header:
+        lines[0] = f"  engine      {_how(res)}"
     return "\n".join(lines)
 
 
@@ -174,4 +204,5 @@ def tune(
             controller=value(controller), jobs=jobs, chunk_size=chunk_size,
             backend=backend.value, scheduler=scheduler, connect_timeout=connect_timeout,
             resume=resume, overwrite=overwrite, progress=bars(quiet), log=note,
-            on_result=lambda r: typer.echo(tune_summary(r)))  # fmt: skip
+            on_result=lambda r: typer.echo(tune_summary(r, header=False)),
+            on_start=lambda spec: echo_early(tune_header(spec)))  # fmt: skip

@@ -321,7 +321,10 @@ def evaluate(
     t0 = time.perf_counter()
     scenarios = sset.draw(seed, n_scenarios, stream=stream)
     v_law = v_law or cfg.get("controller.v_law")
-    chunk = chunk_size or max(1, 2048 // n_scenarios)
+    # by default at most 2048 simulations a block, and at least 4 blocks per worker, so a
+    # progress bar moves early (a 200-candidate run was 4 blocks: 0/200 for 15 of its 20 s);
+    # the results do not depend on the chunking
+    chunk = chunk_size or max(1, min(2048 // n_scenarios, -(-n // (4 * max(int(jobs), 1)))))
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
              for a in range(0, n, chunk)]  # fmt: skip
     parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)
