@@ -34,14 +34,14 @@ def _summary(res) -> str:
 
     s = res.spec
     head = (
-        f"export {s.kind} sim {s.sim} of {s.source} (cost {s.cost:.6g}; {describe_settings(s)})"
+        f"export {s.kind} sim {s.sim} of {s.source} ({s.cost_label} {s.cost:.6g}; {describe_settings(s)})"
         f" as {res.lang}" + (f" ({res.precision})" if res.lang == "c" else "")
     )
     lines = [head]
     if res.golden is not None:
         lines.append(
             f"  golden.csv  {res.golden.n_steps} steps of the Python closed loop "
-            f"(cost recomputed {res.golden.cost:.6g})"
+            f"on the tuning scenario (its C^Φ {res.golden.cost:.6g})"
         )
     lines += [f"  wrote       {f}" for f in res.files]
     return "\n".join(lines)

@@ -141,14 +141,14 @@ def _effect(a, b) -> tuple[float, float, float]:
     return float(res.statistic), float(res.pvalue), a12
 
 
-def _row(path: Path, cost) -> str:
+def _row(label: str, cost) -> str:
     import numpy as np
 
     fin = cost[np.isfinite(cost)]
     q1, med, q3 = np.percentile(cost, [25, 50, 75]) if cost.size else (np.nan,) * 3
     best = f"{fin.min():.4g}" if fin.size else "inf"
     return (
-        f"  {path.name:<30} n={cost.size:<6} diverged={cost.size - fin.size:<5} "
+        f"  {label:<30} n={cost.size:<6} diverged={cost.size - fin.size:<5} "
         f"min={best:<10} median={med:.4g}  IQR=[{q1:.4g}, {q3:.4g}]"
     )
 
@@ -173,17 +173,45 @@ def compare(
 
         figure_format(plot, "--plot")
         ensure_writable_file(plot, "--plot")
-    costs = {f: read_tune(f)[0]["cost"].to_numpy(float) for f in files}
-    typer.echo("Costs C^Φ (eq. 25):")
+    tables = {f: read_tune(f) for f in files}
+    costs = {f: df["cost"].to_numpy(float) for f, (df, _) in tables.items()}
+    labels = unique_labels(files)
+    kinds = {f: cost_kind(meta) for f, (_, meta) in tables.items()}
+    if len(set(kinds.values())) > 1:
+        typer.echo(
+            "warning: the files' costs are different quantities ("
+            + "; ".join(f"{labels[f]}: {k}" for f, k in kinds.items())
+            + "); their ranks are compared as they are",
+            err=True,
+        )
+    typer.echo("Costs C^Φ (eq. 25):" if set(kinds.values()) == {"C^Φ"} else "Costs:")
     for f, c in costs.items():
-        typer.echo(_row(f, c))
+        typer.echo(_row(labels[f], c))
     first = files[0]
-    typer.echo(f"Against {first.name} (Mann–Whitney U, two-sided; A12 = P(first < other)):")
+    typer.echo(f"Against {labels[first]} (Mann–Whitney U, two-sided; A12 = P(first < other)):")
     for f in files[1:]:
         u, p, a12 = _effect(costs[first], costs[f])
-        typer.echo(f"  {f.name:<30} U={u:.6g}  p={p:.3g}  A12={a12:.3f}")
+        typer.echo(f"  {labels[f]:<30} U={u:.6g}  p={p:.3g}  A12={a12:.3f}")
     if plot is not None:
-        typer.echo(f"wrote {_compare_plot(costs, plot)}")
+        typer.echo(f"wrote {_compare_plot({labels[f]: c for f, c in costs.items()}, plot)}")
+
+
+def unique_labels(files: list[Path]) -> dict[Path, str]:
+    """A label per file: its name, with as many parent directories as it takes for no two
+    files to share one (a/tune_li_lsq_p2.parquet, b/tune_li_lsq_p2.parquet)."""
+    parts = {f: Path(f).resolve().parts for f in files}
+    for depth in range(1, max(len(p) for p in parts.values()) + 1):
+        labels = {f: "/".join(p[-depth:]) for f, p in parts.items()}
+        if len(set(labels.values())) == len(set(parts.values())):
+            return labels
+    return {f: str(f) for f in files}
+
+
+def cost_kind(meta: dict) -> str:
+    """What a table's ``cost`` column holds: C^Φ of eq. (25) (a tuning table), or a
+    robust objective over scenarios (a gains file exported from robust tuning)."""
+    obj = meta.get("exported_objective")
+    return "C^Φ" if obj is None else f"{obj} of the per-scenario {meta.get('cost', 'reach')} cost"
 
 
 def _compare_plot(costs: dict, target: Path) -> Path:
@@ -194,7 +222,7 @@ def _compare_plot(costs: dict, target: Path) -> Path:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(1.8 * len(costs) + 2, 4))
     data = [c[np.isfinite(c)] for c in costs.values()]
-    names = [f"{f.stem}\n{int((~np.isfinite(c)).sum())} diverged" for f, c in costs.items()]
+    names = [f"{lab}\n{int((~np.isfinite(c)).sum())} diverged" for lab, c in costs.items()]
     ax.boxplot(data, tick_labels=names, showmeans=True)
     ax.set_yscale("log")
     ax.set_ylabel(r"$C^{\Phi}$ [m²] (log; diverged runs not drawn)")

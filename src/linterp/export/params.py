@@ -61,7 +61,7 @@ def parameters(spec, version: str) -> dict:
             out |= {"hold": spec.hold, "hold_delta": spec.hold_delta}
         out["roots"] = [float(v) for v in spec.draws.values()]
     out |= {k: float(v) for k, v in spec.gains.items()}
-    out |= {"source": spec.source, "sim": spec.sim, "cost": spec.cost}
+    out |= {"source": spec.source, "sim": spec.sim, "cost": spec.cost, "cost_is": spec.cost_label}
     out |= {"table_linterp_version": spec.version, "linterp_version": version}
     return out
 

@@ -49,6 +49,8 @@ class ExportSpec:
     config: dict
     version: str  # linterp version that wrote the table
     v_law: str = "lsq"
+    # what `cost` is: C^Φ of the tuning run, or a robust objective for a gains file
+    cost_label: str = "C^Φ"
     theta_ref0: str = "state"
     options: dict = field(default_factory=dict)  # LinearInterpolation anti-windup keywords
     hold: float | None = HOLD  # li: the stand-still fraction η the table was tuned with
@@ -181,7 +183,8 @@ def load_spec(
         draws={c: float(row[c]) for c in draw},
         Ts=float(cfg["simulation"]["Ts"]),
         config=cfg,
-        version=str(meta.get("version", "?")),
+        version=str(meta.get("version", "not recorded")),
+        cost_label=_cost_label(meta),
         v_law=str(meta.get("v_law", "lsq")),
         theta_ref0=str(cfg.get("controller", {}).get("theta_ref0", "state")),
         options=opts,
@@ -189,3 +192,12 @@ def load_spec(
     )
     spec.controller()  # validates gains and options now, with the library's message
     return spec
+
+
+def _cost_label(meta: dict) -> str:
+    """The name of a table's ``cost`` column: C^Φ of eq. (25) for a tuning table; for a
+    gains file exported from robust tuning, its objective over the scenarios."""
+    obj = meta.get("exported_objective")
+    if obj is None:
+        return "C^Φ"
+    return f"{obj} of the per-scenario {meta.get('cost', 'reach')} cost over {meta.get('n_scenarios', 'S')} scenarios"

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path
+from .._version import __version__
 from ..errors import LinterpError
 from ..io.names import (
     ROBUST_SUMMARY,
@@ -306,7 +307,10 @@ def export_best_gains(
     b = int(np.argmin(col))
     row = {c: [df[c].iloc[b]] for c in ["sim", *meta["draw_columns"], *meta["gain_columns"]]}
     row.update(cost=[col[b]], status=["ok"], diverged_at=[-1])
-    meta = dict(meta, exported_from=str(candidates), exported_objective=objective)
+    # the linterp that computed the candidates (older tables did not record it) and the
+    # one that exported the row: a gains file's provenance names both
+    meta = dict(meta, exported_from=str(candidates), exported_objective=objective,
+                version=meta.get("version", "not recorded"), exported_by_version=__version__)  # fmt: skip
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     return write_frame(

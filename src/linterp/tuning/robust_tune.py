@@ -18,6 +18,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._version import __version__
 from ..errors import LinterpError
 from ..io.names import robust_table
 from ..io.results import write_frame, write_history
@@ -95,7 +96,7 @@ def robust_meta(sset, spec: RunSpec, res, obj: Objective, evaluator: dict, antiw
         "max_saturated_share": evaluator["max_saturated_share"], "method": method,
         "wall_time_s": round(res.wall_time, 3), "peak_memory_mb": peak_memory_mb(),
         "jobs": spec.jobs, "backend": spec.backend, "draw_columns": res.draw_columns,
-        "gain_columns": res.gain_columns,
+        "gain_columns": res.gain_columns, "version": __version__,
     }  # fmt: skip
 
 
