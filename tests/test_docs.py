@@ -87,3 +87,17 @@ def test_every_relative_link_of_the_docs_points_at_a_tracked_file():
             if rel not in tracked:
                 dead.append(f"{doc.name}: {target}")
     assert not dead, dead
+
+
+def test_readme_quickstart_prints_what_it_says(capsys):
+    """The output the README's comment shows is what the block prints, and the table it
+    describes has the columns and rows it names."""
+    (block,) = _blocks((ROOT / "README.md").read_text())
+    said = re.search(r"# .*prints: (.+)", block).group(1).strip()
+    names = re.search(r"rows: (.+)", block).group(1).split(", ")
+    rows = int(re.search(r"of (\d+) rows", block).group(1))
+    scope = {"__name__": "__doc_example__"}
+    exec(compile(block, "README.md", "exec"), scope)
+    assert capsys.readouterr().out.splitlines()[0] == said
+    df = scope["result"].to_pandas(0)
+    assert list(df.columns) == names and len(df) == rows
