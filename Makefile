@@ -182,3 +182,30 @@ robust-experiments:
 
 robust-summary:
 	PYTHONPATH=src $(PYTHON) -c "from linterp.report.robust import write_summary; print('wrote', write_summary('$(ROBUST)'))"
+
+# One run of the best p = 2 controller, the figure of docs/cli.md.
+.PHONY: example-run optimum figures figures-list
+example-run:
+	$(LINTERP) simulate --p 2 --roots 0.880913,0.889472,0.883568 --plot $(RESULTS)/example_run_p2.png
+
+# Where the optimum lies outside the paper's root box (docs/optimisers.md), about an hour.
+optimum:
+	PYTHONPATH=src $(PYTHON) benchmarks/true_optimum.py --out benchmarks/results/optimum
+
+# Every committed figure, by the one target that regenerates it. `make figures` runs them
+# all (hours: bench-tuning, optimum, robust and mujoco dominate); `make figures-list`
+# prints the table, which tests/test_figures.py checks against the committed PNGs.
+FIGURE_TARGETS          = table1 atrest example-run experiments robust mujoco bench-tuning optimum
+FIGURES_table1          = $(RESULTS)/report/*.png
+FIGURES_atrest          = $(RESULTS)/atrest/report/*.png
+FIGURES_example-run     = $(RESULTS)/example_run_p2.png
+FIGURES_experiments     = $(RESULTS)/experiments/*.png $(RESULTS)/experiments/*/*.png
+FIGURES_robust          = $(RESULTS)/robust/*.png $(RESULTS)/robust/experiments/*.png \
+                          $(RESULTS)/robust/single-circles/*/*/*.png
+FIGURES_mujoco          = $(RESULTS)/mujoco/*/*.png
+FIGURES_bench-tuning    = benchmarks/results/tuning/*.png
+FIGURES_optimum         = benchmarks/results/optimum/*.png
+figures: $(FIGURE_TARGETS)
+
+figures-list:
+	@$(foreach t,$(FIGURE_TARGETS),echo '$(t): $(FIGURES_$(t))';)
