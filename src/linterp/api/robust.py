@@ -43,12 +43,10 @@ def robust_tune(
     ``method``; the same draws as :func:`~linterp.api.tune` for ``random``), each on the
     first ``n_scenarios`` scenarios of ``scenario_set`` (``nominal``, ``offset``,
     ``robust`` or a TOML file), ranked by ``objective`` (mean, max, quantile:q, cvar:a) of
-    the per-scenario ``cost`` (reach, whole, iae); ``antiwindup`` (LI: none, conditional,
-    clamp:b, backcalc) and ``max_saturated_share`` as for ``linterp robust``.
-    Three tables per p in ``out`` (matrix, candidates, history; names:
-    :func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
-    per p is returned; ``on_start(spec)`` hears each p's run before it starts.
-    """
+    the per-scenario ``cost`` (reach, whole, iae); ``antiwindup`` and
+    ``max_saturated_share`` as for ``linterp robust``. Three tables per p in ``out``
+    (:func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
+    per p is returned; ``on_start(spec)`` hears each p's run before it starts."""
     from .._files import ensure_writable_dir
     from ..tuning.robust_tune import run_robust
 
@@ -66,8 +64,7 @@ def robust_tune(
     stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
     runs = []
     for spec, stem in zip(specs, stems, strict=True):
-        if on_start is not None:
-            on_start(spec)
+        _ = on_start is not None and on_start(spec)  # the run's line, before its work
         with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
             ev = evaluator | {"progress": update}
             runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-__all__ = ["check_replay_options", "replay_text", "run_replay", "plot_worst"]
+__all__ = ["check_replay_options", "replay_command", "replay_text", "run_replay", "plot_worst"]
 
 
 def check_replay_options(scenario, gains, p, roots, controller, v_law, sets) -> None:
@@ -26,6 +26,18 @@ def check_replay_options(scenario, gains, p, roots, controller, v_law, sets) -> 
             f"--scenario-set takes its scenario from the set and its gains from --gains; "
             f"{', '.join(given)} cannot be given with it"
         )
+
+
+def replay_command(opts: dict) -> None:
+    """``simulate --scenario-set``: its options checked, the scenario run and printed."""
+    from ..errors import LinterpError
+
+    if opts["scenario_set"] is None:
+        raise LinterpError("--scenario needs --scenario-set NAME")
+    keys = ("scenario", "gains", "p", "roots", "controller", "v_law", "sets")
+    check_replay_options(*(opts[k] for k in keys))
+    run_replay(opts["gains"], opts["scenario_set"], opts["scenario"], opts["sim"], opts["seed"],
+               opts["stream"].value, opts["reach_distance"], opts["out"], opts["plot"])  # fmt: skip
 
 
 def replay_text(rep, scenario_set: str, stream: str, seed: int) -> str:
@@ -59,6 +71,16 @@ def run_replay(gains, scenario_set, scenario, sim, seed, stream, reach_distance,
 
         title = f"scenario {rep.index} of '{scenario_set}' ({stream}, seed {seed}): {rep.row}"
         typer.echo(f"  wrote {plot_run(rep.result, plot, title=title)}")
+
+
+def check_worst(worst: int | None, plot: Path | None) -> None:
+    """``validate --worst K`` needs ``--plot FILE``, a writable figure path."""
+    from ..errors import LinterpError
+    from .simulate import _check_plot
+
+    if plot is None:
+        raise LinterpError("--worst K draws a figure: give --plot FILE too")
+    _check_plot(plot)
 
 
 def plot_worst(summary: dict, scenario_set: str, table_path: Path, worst: int, plot: Path) -> None:

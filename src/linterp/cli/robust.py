@@ -202,15 +202,10 @@ def validate(
     """Held-out validation of tuned gains on fresh scenarios of a scenario set."""
     from ..api import validate as run
 
-    if worst is not None and plot is None:
-        from ..errors import LinterpError
+    if worst is not None or plot is not None:
+        from .replay import check_worst
 
-        raise LinterpError("--worst K draws a figure: give --plot FILE too")
-    if plot is not None:
-        from .simulate import _check_plot
-
-        _check_plot(plot)
-
+        check_worst(worst, plot)
     summary, path = run(gains=gains, scenario_set=scenario_set, sim=sim, best=best,
                         n_scenarios=n_scenarios, seed=seed, cost=cost,
                         reach_distance=reach_distance, threshold=threshold,

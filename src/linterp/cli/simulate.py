@@ -32,6 +32,25 @@ _Controller = Annotated[
 ]
 
 
+# the options of `simulate --scenario-set` (one scenario of a set, rebuilt: cli/replay.py)
+_ScenarioSet = Annotated[
+    str | None,
+    typer.Option(
+        "--scenario-set",
+        help="Rebuild a scenario of this set (nominal, offset, robust or a TOML file) and run "
+        "--gains on it.",
+    ),
+]
+_Scenario = Annotated[
+    int | None, typer.Option(help="With --scenario-set: the scenario index (validate's row).")
+]
+_Stream = Annotated[
+    Stream, typer.Option(help="With --scenario-set: validation (validate's) or tuning.")
+]
+_Seed = Annotated[int, typer.Option(help="With --scenario-set: the set's seed.")]
+_Reach = Annotated[float, typer.Option(help="With --scenario-set: reach distance of the cost, m.")]
+
+
 def simulate(
     p: Annotated[
         int | None, typer.Option("--p", min=0, max=MAX_P, help="Number of integrators.")
@@ -54,27 +73,13 @@ def simulate(
     ] = None,
     v_law: Annotated[VLaw | None, typer.Option("--v-law", help="Linear-velocity law.")] = None,
     sets: SetOpt = None,
-    scenario_set: Annotated[
-        str | None,
-        typer.Option(
-            "--scenario-set",
-            help="Rebuild a scenario of this set (nominal, offset, "
-            "robust or a TOML file) and run --gains on it.",
-        ),
-    ] = None,  # fmt: skip
-    scenario: Annotated[
-        int | None, typer.Option(help="With --scenario-set: the scenario index (validate's row).")
-    ] = None,
-    stream: Annotated[
-        Stream, typer.Option(help="With --scenario-set: validation (validate's) or tuning.")
-    ] = Stream.validation,
-    seed: Annotated[int, typer.Option(help="With --scenario-set: the set's seed.")] = 0,
-    reach_distance: Annotated[
-        float, typer.Option(help="With --scenario-set: reach distance of the cost, m.")
-    ] = 0.05,
+    scenario_set: _ScenarioSet = None,
+    scenario: _Scenario = None,
+    stream: _Stream = Stream.validation,
+    seed: _Seed = 0,
+    reach_distance: _Reach = 0.05,
 ):
-    """One closed-loop run: the LI controller with given roots, or any family's gains from
-    a tuning table (--gains, its best run, --best, or --sim N)."""
+    """One closed-loop run: given roots, a tuning table's gains, or a set's scenario."""
     from ..api import simulate as run
     from ..errors import LinterpError
 
@@ -83,16 +88,10 @@ def simulate(
     if best and gains is None:
         raise LinterpError("--best needs --gains FILE")
     _check_plot(plot)
-    if scenario_set is not None or scenario is not None:
-        from .replay import check_replay_options, run_replay
+    if scenario_set is not None or scenario is not None:  # one scenario of a set, rebuilt
+        from .replay import replay_command
 
-        if scenario_set is None:
-            raise LinterpError("--scenario needs --scenario-set NAME")
-        check_replay_options(scenario, gains, p, roots, controller, v_law, sets)
-        run_replay(
-            gains, scenario_set, scenario, sim, seed, stream.value, reach_distance, out, plot
-        )
-        return
+        return replay_command(locals())
     done = run(p=p, roots=roots, gains=gains, sim=sim, controller=value(controller),
                v_law=value(v_law), config=config, sets=sets or (), out=out)  # fmt: skip
     res, scen, ctrl, p = done.result, done.scenario, done.controller, done.p

@@ -142,9 +142,7 @@ def load_spec(
 
     ``best`` None or True picks the minimum-cost row when no ``sim`` is given; ``sim``
     together with ``best=True`` is an error, ``best=False`` without ``sim`` too.
-
-    ``options`` adds LinearInterpolation anti-windup keywords (li tables only).
-    """
+    ``options`` adds LinearInterpolation anti-windup keywords (li tables only)."""
     from linterp.io.results import read_tune
 
     df, meta = read_tune(path)

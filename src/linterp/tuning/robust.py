@@ -281,6 +281,13 @@ def _run_blocks(tasks: list[tuple], jobs: int, backend: str, progress=None,
     return [parts[i] for i in range(len(tasks))]
 
 
+def default_block(n: int, n_scenarios: int, jobs: int) -> int:
+    """Candidates per block: at most 2048 simulations, and at least 4 blocks per worker,
+    so a progress bar moves early (a 200-candidate run was 4 blocks, 0/200 for 15 of its
+    20 s); the results do not depend on the chunking."""
+    return max(1, min(2048 // n_scenarios, -(-n // (4 * max(int(jobs), 1)))))
+
+
 def evaluate(
     sset: ScenarioSet,
     controller: str,
@@ -312,7 +319,6 @@ def evaluate(
             f"config Ts={cfg.get('simulation.Ts')} differs from the scenario set's Ts={sset.Ts}",
             param="cfg",
         )
-
     check_run(jobs, backend, chunk_size, reach_distance, scheduler)
     _check_options(controller, options)
     draws = np.atleast_2d(np.asarray(draws, dtype=float))
@@ -321,10 +327,7 @@ def evaluate(
     t0 = time.perf_counter()
     scenarios = sset.draw(seed, n_scenarios, stream=stream)
     v_law = v_law or cfg.get("controller.v_law")
-    # by default at most 2048 simulations a block, and at least 4 blocks per worker, so a
-    # progress bar moves early (a 200-candidate run was 4 blocks: 0/200 for 15 of its 20 s);
-    # the results do not depend on the chunking
-    chunk = chunk_size or max(1, min(2048 // n_scenarios, -(-n // (4 * max(int(jobs), 1)))))
+    chunk = chunk_size or default_block(n, n_scenarios, jobs)
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
              for a in range(0, n, chunk)]  # fmt: skip
     parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)

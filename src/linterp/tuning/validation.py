@@ -48,6 +48,13 @@ def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
     )
 
 
+def _status(table) -> np.ndarray:
+    """Three outcomes: diverged, never_reached (never within the reach distance, so its
+    reach cost is ∞) and ok."""
+    never = np.where(table["reached_at"] < 0, "never_reached", "ok")
+    return np.where(table["diverged_at"] >= 0, "diverged", never)
+
+
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None):  # fmt: skip
     """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
@@ -95,17 +102,12 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     table["disturbance_bound"] = [s.disturbance_bound for s in scen]
     for k in METRIC_COLUMNS:  # the cost matrix's own per-scenario columns
         table[k] = res.matrix(k)[0]
-    # three outcomes: diverged, never within the reach distance (its reach cost is ∞), ok
-    table["status"] = np.where(
-        table["diverged_at"] >= 0,
-        "diverged",
-        np.where(table["reached_at"] < 0, "never_reached", "ok"),
-    )
+    table["status"] = _status(table)
     gains_txt = {g: float(res.matrix(g)[0, 0]) for g in res.gain_columns}
     summary.update(
         label=label or f"{gains.stem}", gains_file=str(gains), row=how, controller=controller, p=p,
-        sim=int(df["sim"].iloc[row]),
-        gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
+        sim=int(df["sim"].iloc[row]), gains=gains_txt, scenario_set=sset.name, seed=seed,
+        stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
