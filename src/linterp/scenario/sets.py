@@ -41,6 +41,7 @@ __all__ = [
     "Range",
     "ScenarioSet",
     "DrawnScenario",
+    "Families",
     "load_scenario_set",
     "packaged_sets",
     "experiment_points",
@@ -142,6 +143,7 @@ class TrajectoryKind:
     params: dict  # name -> Range
     paths: tuple = ()  # csv files
     label: str = ""
+    family: str = ""  # the entry's family when the set groups by label
 
 
 @dataclass(frozen=True)
@@ -160,6 +162,30 @@ class DrawnScenario:
     deltas: np.ndarray  # (n_steps, 2) actuator disturbance δ_V, δ_W (zeros when off)
     offset: float
     at_rest: bool
+    family: str = ""  # the stratum this scenario belongs to (:meth:`ScenarioSet.family_of`)
+
+
+@dataclass(frozen=True)
+class Families:
+    """How a set's scenarios group into families (strata) and how the groups combine.
+
+    ``by`` is ``kind-start`` (trajectory kind × at rest or moving, e.g. ``circle/rest``)
+    or ``label`` (each ``[[trajectory]]`` entry's ``family``, default its kind).
+    ``aggregate`` is ``max`` (the worst family) or ``mean`` (weighted by ``weights``,
+    default 1 each). ``unpassable`` names families no causal controller can pass: they
+    are reported but never enter a stratified objective or its feasibility test, except
+    that a divergence there still makes a candidate infeasible. ``stratify``: the
+    set's robust objective is the stratified one.
+    """
+
+    by: str = "kind-start"
+    aggregate: str = "max"
+    weights: tuple = ()  # ((family, weight), ...)
+    unpassable: tuple = ()
+    stratify: bool = False
+
+    def weight(self, name: str) -> float:
+        return dict(self.weights).get(name, 1.0)
 
 
 @dataclass(frozen=True)
@@ -183,6 +209,13 @@ class ScenarioSet:
     disturbance_bound: Range
     source: str = ""
     speeds: tuple | None = None  # (V, W) of a moving start; None: the reference's at t = 0
+    families: Families = Families()
+
+    def family_of(self, traj: TrajectoryKind, at_rest: bool) -> str:
+        """The family of a scenario drawn from entry ``traj`` (see :class:`Families`)."""
+        if self.families.by == "label":
+            return traj.family or traj.kind
+        return f"{traj.kind}/{'rest' if at_rest else 'moving'}"
 
     @property
     def duration(self) -> float:
@@ -233,8 +266,9 @@ class ScenarioSet:
                 "path": str(traj.paths[min(int(u_path * len(traj.paths)), len(traj.paths) - 1)])
             }
         return DrawnScenario(
-            i, traj.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest
-        )
+            i, traj.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest,
+            self.family_of(traj, rest),
+        )  # fmt: skip
 
     def _reference(self, traj: TrajectoryKind, params: dict, u_path: float) -> Reference:
         """The entry's reference over exactly n_steps + 1 samples at Ts."""
@@ -269,12 +303,13 @@ def _check_int(name: str, v, low: int) -> int:
     return int(v)
 
 
-_TOP = {"set", "trajectory", "initial", "plant", "disturbance"}
+_TOP = {"set", "trajectory", "initial", "plant", "disturbance", "families"}
 _KEYS = {
     "set": {"name", "description", "Ts", "duration", "divergence_distance"},
     "initial": {"offset", "bearing", "heading_error", "at_rest", "speeds"},
     "plant": {"parameters", "spread", "saturate"},
     "disturbance": {"probability", "bound"},
+    "families": {"by", "aggregate", "weights", "unpassable", "stratify"},
 }
 # physical bounds of the drawn trajectory parameters (all > 0)
 _PARAM_LOW = 1e-9
@@ -381,7 +416,33 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         disturbance_bound=Range.parse("disturbance.bound", di.get("bound", 0.2), 0.0, 0.99),
         source=source,
         speeds=_speeds(ini.get("speeds")),
+        families=_families(_section(data, "families")),
     )
+
+
+def _families(sec: dict) -> Families:
+    """The ``[families]`` section (every key optional)."""
+    by = sec.get("by", "kind-start")
+    if by not in ("kind-start", "label"):
+        raise LinterpError(
+            f"scenario set key 'families.by' must be kind-start or label; got {by!r}"
+        )
+    agg = sec.get("aggregate", "max")
+    if agg not in ("max", "mean"):
+        raise LinterpError(
+            f"scenario set key 'families.aggregate' must be max or mean; got {agg!r}"
+        )
+    w = sec.get("weights", {})
+    if not isinstance(w, dict):
+        raise LinterpError("scenario set key 'families.weights' must be a table {family = weight}")
+    weights = tuple((str(k), _number(f"families.weights.{k}", v, 0.0, 1e6)) for k, v in w.items())
+    un = sec.get("unpassable", [])
+    if not isinstance(un, list) or not all(isinstance(x, str) for x in un):
+        raise LinterpError("scenario set key 'families.unpassable' must be a list of family names")
+    st = sec.get("stratify", False)
+    if not isinstance(st, bool):
+        raise LinterpError(f"scenario set key 'families.stratify' must be true/false; got {st!r}")
+    return Families(by, agg, weights, tuple(un), st)
 
 
 def _speeds(v) -> tuple | None:
@@ -400,7 +461,7 @@ def _trajectory_kind(f: dict, j: int, base: Path) -> TrajectoryKind:
         raise LinterpError(
             f"scenario set key '{where}.kind' must be one of {', '.join(TRAJECTORY_KINDS)}; got {kind!r}"
         )
-    allowed = {"kind", "weight", "label", *TRAJECTORY_KINDS[kind]} | (
+    allowed = {"kind", "weight", "label", "family", *TRAJECTORY_KINDS[kind]} | (
         {"paths"} if kind == "csv" else set()
     )
     unknown = sorted(set(f) - allowed)
@@ -421,7 +482,10 @@ def _trajectory_kind(f: dict, j: int, base: Path) -> TrajectoryKind:
                 f"scenario set key '{where}.paths' must be a non-empty list of CSV file names"
             )
         paths = tuple((base / p) if not Path(p).is_absolute() else Path(p) for p in raw)
-    return TrajectoryKind(kind, weight, ranges, paths, str(f.get("label", "")))
+    fam = f.get("family", "")
+    if not isinstance(fam, str):
+        raise LinterpError(f"scenario set key '{where}.family' must be a string; got {fam!r}")
+    return TrajectoryKind(kind, weight, ranges, paths, str(f.get("label", "")), fam)
 
 
 # ----------------------------------------------------------------------------- held out

@@ -39,6 +39,7 @@ from ..scenario.config import config_from_dict
 from ..scenario.sets import TUNING_STREAM, ScenarioSet
 from .backends import check_backend, map_chunks
 from .objectives import cost_column, parse_objective, robust_objective
+from .strata import family_labels
 
 __all__ = [
     "METRIC_COLUMNS",
@@ -215,6 +216,7 @@ class RobustResult:
     reach_distance: float
     wall_time: float = 0.0
     meta: dict = dataclasses.field(default_factory=dict)
+    labels: np.ndarray | None = None  # (S,) each scenario's family (linterp.tuning.strata)
 
     def matrix(self, name: str) -> np.ndarray:
         """A per-scenario column as an (n, S) matrix."""
@@ -337,7 +339,7 @@ def evaluate(
     return RobustResult(
         family(controller).name, p, sset.name, n, n_scenarios, seed, stream,
         list(draw_columns or [f"d{j}" for j in range(draws.shape[1])]), draws, long, gains,
-        reach_distance, time.perf_counter() - t0,
+        reach_distance, time.perf_counter() - t0, labels=family_labels(scenarios),
     )  # fmt: skip
 
 

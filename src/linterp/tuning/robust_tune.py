@@ -18,6 +18,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import LinterpError
 from ..io.names import robust_table
 from ..io.results import write_frame, write_history
@@ -99,15 +101,38 @@ def robust_meta(sset, spec: RunSpec, res, obj: Objective, evaluator: dict, antiw
     }  # fmt: skip
 
 
-def _candidates(res, obj: Objective, meta: dict):
-    """The per-candidate table with the run's objective as its ``objective`` column."""
+def _candidates(res, obj: Objective, meta: dict, families=None):
+    """The per-candidate table with the run's objective as its ``objective`` column;
+    with ``families`` that stratify (:mod:`linterp.tuning.strata`), the objective is the
+    stratified one and every family's value is a column ``family:NAME``."""
     agg = res.aggregates(meta["cost"], meta["max_saturated_share"])
-    if obj.label in agg:
+    if families is not None and families.stratify and res.labels is not None:
+        from .strata import stratified_objective
+
+        C = res.matrix(cost_column(meta["cost"]))
+        div = res.matrix("diverged_at") >= 0
+        comb, per = stratified_objective(C, res.labels, obj, families, div)
+        bound = meta["max_saturated_share"]  # the families decide finiteness, not every cost
+        ok = np.ones(res.n, dtype=bool) if bound is None else agg["saturated_share_mean"] <= bound
+        agg["objective"] = np.where(ok, comb, np.inf)
+        agg["feasible"] = np.isfinite(agg["objective"].to_numpy())
+        for f, v in per.items():
+            agg[f"family:{f}"] = v
+    elif obj.label in agg:
         agg["objective"] = agg[obj.label]
     else:
         C = res.matrix(cost_column(meta["cost"]))
         agg["objective"] = robust_objective(C, obj, agg["feasible"].to_numpy())
     return agg
+
+
+def _families_meta(sset, res) -> dict:
+    """The set's families as the tables' metadata records them."""
+    fam = sset.families
+    labels = [] if res.labels is None else [str(x) for x in res.labels]
+    return {"by": fam.by, "aggregate": fam.aggregate, "weights": dict(fam.weights),
+            "unpassable": list(fam.unpassable), "stratify": fam.stratify,
+            "labels": labels}  # fmt: skip
 
 
 def run_robust(sset, spec: RunSpec, method: str, evaluator: dict, obj: Objective, antiwindup,
@@ -117,7 +142,8 @@ def run_robust(sset, spec: RunSpec, method: str, evaluator: dict, obj: Objective
     SetEvaluator`'s options); writes the three tables of ``stem``."""
     res, trace = search_set(sset, spec, method, spec.n, **evaluator)
     meta = robust_meta(sset, spec, res, obj, evaluator, antiwindup, method)
-    agg = _candidates(res, obj, meta)
+    meta["families"] = _families_meta(sset, res)
+    agg = _candidates(res, obj, meta, sset.families)
     write_frame(res.long_frame(), meta, robust_table(stem, "matrix"))
     path = write_frame(agg, meta, robust_table(stem, "candidates"))
     hist = history_columns(trace, spec.draw_columns, seed=spec.seed,

@@ -22,6 +22,7 @@ from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
 from .objectives import cost_column
 from .robust import METRIC_COLUMNS, check_run, check_scenario_memory, evaluate
 from .statistics import validation_summary
+from .strata import family_summary
 
 __all__ = ["validate_gains"]
 
@@ -89,6 +90,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     scen = sset.draw(seed, n_scenarios, stream=VALIDATION_STREAM)
     table = pd.DataFrame({"scenario": np.arange(n_scenarios)})
     table["kind"] = [s.kind for s in scen]
+    table["family"] = [s.family for s in scen]
     table["offset"] = [s.offset for s in scen]
     table["at_rest"] = [s.at_rest for s in scen]
     table["parameters"] = [s.parameters for s in scen]
@@ -97,6 +99,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         table[k] = res.matrix(k)[0]
     table["status"] = np.where(table["diverged_at"] >= 0, "diverged", "ok")
     gains_txt = {g: float(res.matrix(g)[0, 0]) for g in res.gain_columns}
+    summary["families"] = family_summary(c, table["family"].to_numpy(), sset.families)
     summary.update(
         label=label or f"{gains.stem}", gains_file=str(gains), row=how, controller=controller, p=p,
         gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
