@@ -221,10 +221,45 @@ def _flag(diverged_at: np.ndarray, active: np.ndarray, bad: np.ndarray, n: int) 
         active &= ~bad
 
 
-def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_distance, on_step):
+class _Mismatch:
+    """What the controller sees and what the plant gets: the pose plus a measurement
+    noise (N+1, 3, batch) or (N+1, 3), and the commands delayed by d samples per run
+    (before sample d, the plant gets the state's initial speeds, zero for a kinematic
+    plant). Both absent: the paper's loop, unchanged."""
+
+    def __init__(self, noise, delay, state):
+        self.noise = None if noise is None else np.asarray(noise, dtype=float)
+        B = state.shape[1]
+        self.delay = None if delay is None else np.broadcast_to(np.asarray(delay), (B,))
+        if self.delay is not None and not self.delay.any():
+            self.delay = None
+        if self.delay is not None:
+            self.ring = np.zeros((int(self.delay.max()) + 1, 2, B))
+            speeds = state[3:5] if state.shape[0] >= 5 else np.zeros((2, B))
+            self.hold = speeds.copy()
+
+    def pose(self, n, state):
+        if self.noise is None:
+            return state[:3]
+        w = self.noise[n]
+        return state[:3] + (w if w.ndim == 2 else w[:, None])
+
+    def command(self, n, V, W):
+        if self.delay is None:
+            return V, W
+        R = self.ring.shape[0]
+        self.ring[n % R] = np.stack([np.broadcast_to(V, self.hold[0].shape), W])
+        old = self.ring[(n - self.delay) % R, :, np.arange(self.delay.size)].T  # (2, B)
+        early = n < self.delay
+        return np.where(early, self.hold[0], old[0]), np.where(early, self.hold[1], old[1])
+
+
+def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_distance, on_step,
+                 mismatch=None):  # fmt: skip
     """Steps 0..N of every run; returns the step each run diverged at (−1: never)."""
     Ts = float(controller.Ts)
-    cstate = controller.initial_state(state[:3], reference)
+    mm = mismatch or _Mismatch(None, None, state)
+    cstate = controller.initial_state(mm.pose(0, state), reference)
     diverged_at = np.full(controller.batch, -1, dtype=np.int64)
     thr2 = divergence_distance**2
     with np.errstate(all="ignore"):  # diverging runs may overflow; they are masked below
@@ -238,7 +273,7 @@ def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_
             counted = acc.add_sample(n, e2, active)
             if n == N:
                 break
-            V, W, cstate = controller.step(cstate, state[:3], reference, n)
+            V, W, cstate = controller.step(cstate, mm.pose(n, state), reference, n)
             _flag(diverged_at, active, ~(np.isfinite(V) & np.isfinite(W)), n)
             # the masks below are skipped while every run is active (the usual case):
             # np.where(True, a, b) is a, so the numbers are the same either way
@@ -248,7 +283,7 @@ def _closed_loop(controller, plant, reference, state, N, acc, trace, divergence_
                 W = np.where(active, W, 0.0)
             acc.add_control(counted, V, W, active)
             trace.control(n, V, W)
-            nxt = plant.step(state, V, W, n, Ts)
+            nxt = plant.step(state, *mm.command(n, V, W), n, Ts)
             state = nxt if everyone else np.where(active, nxt, state)
             if on_step is not None:
                 on_step(n + 1, N)
@@ -268,6 +303,8 @@ def simulate(
     divergence_distance: float = 10.0,
     on_step=None,
     saturation=None,
+    measurement_noise=None,
+    delay=None,
 ) -> SimulationResult:
     """Run ``controller.batch`` closed loops for ``n_steps`` sampling periods.
 
@@ -288,13 +325,18 @@ def simulate(
         (it sees no state; the results are the same with or without it).
     saturation : (V_max, W_max) above which an applied command counts as saturated in
         the ``saturated_share`` of :data:`~linterp.core.cost.RUN_METRICS` (default: none).
+    measurement_noise : (N+1, 3) or (N+1, 3, batch) added to the pose the controller
+        sees at each sample (the cost uses the true pose); default none.
+    delay : control delay in samples, an int or (batch,) ints: the plant gets the
+        command computed d samples earlier (the state's initial speeds before that).
     """
     Ts, N, pose0 = _check_inputs(controller, reference, pose0, n_steps, divergence_distance)
     acc = CostAccumulator(window or CostWindow(), controller.batch, Ts, saturation)
     state = plant.initial_state(pose0, speeds0)
     trace = _Trace(record, N, state)
+    mm = _Mismatch(measurement_noise, delay, state)
     diverged_at = _closed_loop(
-        controller, plant, reference, state, N, acc, trace, divergence_distance, on_step
+        controller, plant, reference, state, N, acc, trace, divergence_distance, on_step, mm
     )
     return SimulationResult(
         Ts=Ts,

@@ -31,6 +31,7 @@ from ..core.cost import CostWindow, finish
 from ..core.engine import SimulationResult, _check_inputs
 from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Kinematic, MobileSim, Pioneer, UncertainKinematic
+from ..plants.mismatch import AdditiveUncertainty
 from . import extension
 
 __all__ = [
@@ -53,7 +54,7 @@ _CTRL = {LinearInterpolation: 0, VFO: 1, Kanayama: 2}
 # the C module's metric rows (linterp_loop.h)
 _M = {
     "cost": 0, "iae": 1, "ise": 2, "effort": 3, "cost_whole": 4, "iae_whole": 5,
-    "effort_whole": 6, "saturated": 7, "reversing": 8, "controls": 9,
+    "effort_whole": 6, "saturated": 7, "reversing": 8, "controls": 9, "peak": 10, "jerk": 11,
 }  # fmt: skip
 _REF_FIELDS = ("x", "y", "dx", "dy", "ddx", "ddy")
 
@@ -69,7 +70,7 @@ def unsupported(controller, plant, reference=None) -> str | None:
         return f"controller {type(controller).__name__} is not covered by the compiled loop"
     if type(controller) is LinearInterpolation and controller.p > mod.PMAX:
         return f"p = {controller.p} is above the compiled loop's {mod.PMAX} integrators"
-    inner = plant.plant if type(plant) is ActuatorDisturbance else plant
+    inner, extra = _peel(plant)
     if type(inner) not in (Kinematic, UncertainKinematic, Pioneer, MobileSim):
         return f"plant {type(inner).__name__} is not covered by the compiled loop"
     if type(plant) is ActuatorDisturbance and np.shape(plant.deltas)[-1] not in (
@@ -78,7 +79,21 @@ def unsupported(controller, plant, reference=None) -> str | None:
     ):
         # the numpy engine's own message names the mismatch
         return "disturbance deltas whose batch differs from the controller's"
+    if extra is not None and np.ndim(extra.E) == 3 and np.shape(extra.E)[-1] != controller.batch:
+        return "an additive E whose batch differs from the controller's"
     return None
+
+
+def _peel(plant):
+    """(the plant inside the wrappers, the AdditiveUncertainty or None): the compiled
+    loop applies the disturbance before the plant and E after it, in either nesting."""
+    extra = None
+    if type(plant) is AdditiveUncertainty:
+        extra, plant = plant, plant.plant
+    inner = plant.plant if type(plant) is ActuatorDisturbance else plant
+    if type(inner) is AdditiveUncertainty and extra is None:
+        extra, inner = inner, inner.plant
+    return inner, extra
 
 
 def _controller_memory(ctrl, pose: np.ndarray, reference) -> np.ndarray:
@@ -119,6 +134,10 @@ def pioneer_rows(plant: Pioneer, Ts: float) -> np.ndarray:
 def _plant_pack(plant, N: int, Ts: float):
     """(code, rows, E or None, disturbance rows (D, N, 2) or None, saturation limits)."""
     dist = None
+    if type(plant) is AdditiveUncertainty:
+        plant = plant.plant
+    if type(plant) is ActuatorDisturbance and type(plant.plant) is AdditiveUncertainty:
+        plant = ActuatorDisturbance(plant.plant.plant, plant.deltas)
     if type(plant) is ActuatorDisturbance:
         d = np.asarray(plant.deltas, dtype=float)
         if d.ndim != 3 or d.shape[0] < N or d.shape[1] != 2:
@@ -176,8 +195,10 @@ class _Batch:
                 self.dist_idx = _rows_index(self.dist.shape[0], ctrl.batch, "the disturbance")
 
 
-def _call(batch: _Batch, cs0, window: CostWindow, divergence_distance, record, threads):
-    """Run the C loop; (metrics (B, NMET), diverged_at, window_start, states, V, W)."""
+def _call(batch: _Batch, cs0, window: CostWindow, divergence_distance, record, threads,
+          ext: dict | None = None):  # fmt: skip
+    """Run the C loop; (metrics (B, NMET), diverged_at, window_start, states, V, W).
+    ``ext`` (:func:`_ext`): the persistent mismatch, run by ``run_ext``."""
     mod = extension()
     ctrl, N, Ts = batch.ctrl, batch.N, batch.Ts
     B, ns = ctrl.batch, batch.state0.shape[1]
@@ -194,11 +215,48 @@ def _call(batch: _Batch, cs0, window: CostWindow, divergence_distance, record, t
     states = np.zeros((N + 1, ns, B) if record else 0)
     V = np.zeros((N, B) if record else 0)
     W = np.zeros((N, B) if record else 0)
-    mod.run(np.array(ints, dtype=np.int64), np.array(flts, dtype=float), G, cs0,
+    args = (np.array(ints, dtype=np.int64), np.array(flts, dtype=float), G, cs0,
             batch.state0, batch.refs, batch.ref_idx, batch.ref_scale, batch.pp, batch.pp_idx,
             np.ascontiguousarray(E), np.ascontiguousarray(dist), batch.dist_idx, met, div,
             wstart, states, V, W)  # fmt: skip
+    x = _ext(ext, window, B)
+    if x is None:
+        mod.run(*args)
+    else:
+        mod.run_ext(*args, *x)
     return met, div, wstart, states, V, W
+
+
+def _ext(ext: dict | None, window: CostWindow, B: int):
+    """The extra buffers of ``run_ext``, or None when the paper's loop is run: ``ext``
+    may hold E_rows (RE, N, 3) + E_idx, noise (RN, N + 1, 3) + noise_idx, delay (B,)."""
+    ext = dict(ext or {})
+    start_n = window.start_n
+    if not any(ext.get(k) is not None for k in ("E_rows", "noise", "delay")):
+        if window.end_time is None and start_n is None:
+            return None
+
+    def arr(key, dtype=float):
+        v = ext.get(key)
+        return np.zeros(0, dtype=dtype) if v is None else np.ascontiguousarray(v, dtype=dtype)
+
+    E, noise = arr("E_rows"), arr("noise")
+    delay = ext.get("delay")
+    if delay is not None:
+        delay = np.ascontiguousarray(np.broadcast_to(np.asarray(delay), (B,)), dtype=np.int64)
+        if delay.min() < 0 or delay.max() > extension().DMAX:
+            raise LinterpError(
+                f"delay must be in [0, {extension().DMAX}] samples; got {delay.max()}",
+                param="delay",
+            )
+    starts = None if start_n is None else np.ascontiguousarray(start_n, dtype=np.int64)
+    xi = [int(E.size > 0), E.shape[0] if E.size else 0, int(noise.size > 0)]
+    xi += [noise.shape[0] if noise.size else 0, int(delay is not None), int(starts is not None)]
+    end = -1.0 if window.end_time is None else float(window.end_time)
+    return (np.array(xi, dtype=np.int64), np.array([end], dtype=float), E,
+            arr("E_idx", np.int64), noise, arr("noise_idx", np.int64),
+            delay if delay is not None else np.zeros(0, dtype=np.int64),
+            starts if starts is not None else np.zeros(0, dtype=np.int64))  # fmt: skip
 
 
 def _threads(threads) -> int:
@@ -228,11 +286,13 @@ def simulate(
     divergence_distance: float = 10.0,
     threads: int | None = None,
     saturation=None,
+    measurement_noise=None,
+    delay=None,
 ) -> SimulationResult | None:
     """:func:`linterp.core.engine.simulate` in C, or None if not covered.
 
     ``threads``: threads for this call (default 1); the result is the same for every value.
-    ``saturation``: as for the numpy engine.
+    ``saturation``, ``measurement_noise``, ``delay``: as for the numpy engine.
     """
     Ts, N, pose0 = _check_inputs(controller, reference, pose0, n_steps, divergence_distance)
     if unsupported(controller, plant, reference) is not None:
@@ -244,8 +304,14 @@ def simulate(
     pack = _plant_pack(plant, N, Ts)[:4] + (saturation or (np.inf, np.inf),)
     batch = _Batch(controller, state0, refs, _rows_index(refs.shape[0], B, "the reference"),
                    scale, pack, _rows_index(pack[1].shape[0], B, "the plant"), N, Ts)  # fmt: skip
-    cs0 = _controller_memory(controller, np.asarray(state0, dtype=float)[:3], reference)
-    met, div, wstart, states, V, W = _call(batch, cs0, window, divergence_distance, record, threads)
+    ext = _mismatch_ext(plant, measurement_noise, delay, N, B)
+    pose_seen = np.asarray(state0, dtype=float)[:3]
+    if measurement_noise is not None:
+        w0 = np.asarray(measurement_noise, dtype=float)[0]
+        pose_seen = pose_seen + (w0 if w0.ndim == 2 else w0[:, None])
+    cs0 = _controller_memory(controller, pose_seen, reference)
+    met, div, wstart, states, V, W = _call(batch, cs0, window, divergence_distance, record,
+                                           threads, ext)  # fmt: skip
     return SimulationResult(
         Ts=Ts,
         n_steps=N,
@@ -258,6 +324,25 @@ def simulate(
         window_start=wstart,
         values=_metrics(met, div, wstart),
     )
+
+
+def _mismatch_ext(plant, noise, delay, N: int, B: int) -> dict:
+    """The ``run_ext`` arrays of a wrapped plant's E, a measurement noise and a delay."""
+    ext: dict = {}
+    extra = _peel(plant)[1]
+    if extra is not None:
+        E = np.asarray(extra.E, dtype=float)[:N]
+        rows = E[None] if E.ndim == 2 else E.transpose(2, 0, 1)
+        ext["E_rows"] = np.ascontiguousarray(rows)
+        ext["E_idx"] = _rows_index(rows.shape[0], B, "the additive E")
+    if noise is not None:
+        w = np.asarray(noise, dtype=float)[: N + 1]
+        rows = w[None] if w.ndim == 2 else w.transpose(2, 0, 1)
+        ext["noise"] = np.ascontiguousarray(rows)
+        ext["noise_idx"] = _rows_index(rows.shape[0], B, "the measurement noise")
+    if delay is not None and np.any(np.asarray(delay)):
+        ext["delay"] = delay
+    return ext
 
 
 def run_costs(scenario, controller, threads: int | None = None) -> dict[str, np.ndarray] | None:
@@ -285,7 +370,8 @@ def run_costs(scenario, controller, threads: int | None = None) -> dict[str, np.
 
 def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
                    reach_distance: float, divergence_distance: float,
-                   threads: int | None = None) -> dict | None:  # fmt: skip
+                   threads: int | None = None, window: CostWindow | None = None,
+                   ) -> dict | None:  # fmt: skip
     """Robust tuning's per-member metrics, costs-only: member b = c·S + s runs scenario s.
 
     ``scenarios`` are drawn scenarios (reference, pose0, speeds0, theta, deltas,
@@ -293,7 +379,9 @@ def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
     Each scenario's arrays are passed once, not once per candidate. The cost window opens
     where the error first falls to ``reach_distance``. Returns (metrics as
     :meth:`SimulationResult.values <linterp.core.engine.SimulationResult>` holds them,
-    diverged_at, window_start), or None if not covered.
+    diverged_at, window_start), or None if not covered. ``window``, if given, replaces
+    that window (a late or common one); each scenario's persistent mismatch (held gain,
+    E rows, measurement noise, delay: :mod:`linterp.scenario.mismatch`) is run too.
     """
     S = len(scenarios)
     if unsupported(controller, plant) is not None or controller.batch % S:
@@ -307,17 +395,39 @@ def scenario_costs(controller, scenarios, plant: Pioneer, N: int, Ts: float, *,
     theta = np.stack([sc.theta for sc in scenarios], axis=1)
     rows = pioneer_rows(_with_theta(plant, theta), Ts)
     dist = None
-    if any(sc.disturbance_bound > 0 for sc in scenarios):
+    if any(sc.actuated for sc in scenarios):
         dist = np.ascontiguousarray(np.stack([sc.deltas[:N] for sc in scenarios]))
     pack = (1, rows, None, dist, (plant.u_max, plant.w_max))
     pose0 = np.stack([sc.pose0 for sc in scenarios], axis=1)[:, idx]
     speeds0 = np.stack([sc.speeds0 for sc in scenarios], axis=1)[:, idx]
     state0 = plant.initial_state(pose0, speeds0)
     batch = _Batch(controller, state0, refs, idx, scale, pack, idx, N, Ts, dist_idx=idx)
-    cs0 = _scenario_memory(controller, state0, scenarios, idx)
-    window = CostWindow(0.0, reach_distance)
-    met, div, wstart, *_ = _call(batch, cs0, window, divergence_distance, False, threads)
+    ext = _scenario_ext(scenarios, idx, N)
+    seen = np.asarray(state0, dtype=float)[:3]
+    if "noise" in ext:
+        seen = seen + ext["noise"][idx, 0, :].T
+    cs0 = _scenario_memory(controller, seen, scenarios, idx)
+    window = window or CostWindow(0.0, reach_distance)
+    met, div, wstart, *_ = _call(batch, cs0, window, divergence_distance, False, threads, ext)
     return _metrics(met, div, wstart), div, wstart
+
+
+def _scenario_ext(scenarios, idx: np.ndarray, N: int) -> dict:
+    """The ``run_ext`` arrays of the scenarios' E rows, noise and delays (member -> idx)."""
+    ext: dict = {}
+    if any(sc.E is not None for sc in scenarios):
+        zero = np.zeros((N, 3))
+        ext["E_rows"] = np.stack([zero if sc.E is None else sc.E[:N] for sc in scenarios])
+        ext["E_idx"] = idx
+    if any(sc.noise is not None for sc in scenarios):
+        zero = np.zeros((N + 1, 3))
+        ext["noise"] = np.stack(
+            [zero if sc.noise is None else sc.noise[: N + 1] for sc in scenarios]
+        )
+        ext["noise_idx"] = idx
+    if any(sc.delay for sc in scenarios):
+        ext["delay"] = np.array([sc.delay for sc in scenarios], dtype=np.int64)[idx]
+    return ext
 
 
 def _with_theta(plant: Pioneer, theta: np.ndarray) -> Pioneer:

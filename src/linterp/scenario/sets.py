@@ -163,6 +163,15 @@ class DrawnScenario:
     offset: float
     at_rest: bool
     family: str = ""  # the stratum this scenario belongs to (:meth:`ScenarioSet.family_of`)
+    gain: np.ndarray | None = None  # (2,) actuator gain error (δ_V, δ_W) held for the run
+    E: np.ndarray | None = None  # (n_steps, 3) additive E_n of eq. (18), or None
+    noise: np.ndarray | None = None  # (n_steps + 1, 3) pose measurement noise, or None
+    delay: int = 0  # control delay, samples
+
+    @property
+    def actuated(self) -> bool:
+        """Whether the commands are scaled: a Sec. 5.2 disturbance or a held gain error."""
+        return self.disturbance_bound > 0 or (self.gain is not None and bool(np.any(self.gain)))
 
 
 @dataclass(frozen=True)
@@ -210,6 +219,7 @@ class ScenarioSet:
     source: str = ""
     speeds: tuple | None = None  # (V, W) of a moving start; None: the reference's at t = 0
     families: Families = Families()
+    mismatch: dict | None = None  # name -> Range of the [mismatch] section, or None
 
     def family_of(self, traj: TrajectoryKind, at_rest: bool) -> str:
         """The family of a scenario drawn from entry ``traj`` (see :class:`Families`)."""
@@ -265,10 +275,15 @@ class ScenarioSet:
             params = {
                 "path": str(traj.paths[min(int(u_path * len(traj.paths)), len(traj.paths) - 1)])
             }
-        return DrawnScenario(
+        sc = DrawnScenario(
             i, traj.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest,
             self.family_of(traj, rest),
         )  # fmt: skip
+        if self.mismatch is None:
+            return sc
+        from .mismatch import draw_mismatch
+
+        return draw_mismatch(self, sc, seed, stream)
 
     def _reference(self, traj: TrajectoryKind, params: dict, u_path: float) -> Reference:
         """The entry's reference over exactly n_steps + 1 samples at Ts."""
@@ -303,14 +318,18 @@ def _check_int(name: str, v, low: int) -> int:
     return int(v)
 
 
-_TOP = {"set", "trajectory", "initial", "plant", "disturbance", "families"}
+_TOP = {"set", "trajectory", "initial", "plant", "disturbance", "families", "mismatch"}
 _KEYS = {
     "set": {"name", "description", "Ts", "duration", "divergence_distance"},
     "initial": {"offset", "bearing", "heading_error", "at_rest", "speeds"},
     "plant": {"parameters", "spread", "saturate"},
     "disturbance": {"probability", "bound"},
     "families": {"by", "aggregate", "weights", "unpassable", "stratify"},
-}
+    "mismatch": {
+        "probability", "gain_V", "gain_W", "theta_bias", "wheel_radius", "track",
+        "E_constant", "E_ramp", "noise_x", "noise_y", "noise_theta", "delay",
+    },
+}  # fmt: skip
 # physical bounds of the drawn trajectory parameters (all > 0)
 _PARAM_LOW = 1e-9
 
@@ -417,7 +436,17 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         source=source,
         speeds=_speeds(ini.get("speeds")),
         families=_families(_section(data, "families")),
+        mismatch=_mismatch(data),
     )
+
+
+def _mismatch(data: dict) -> dict | None:
+    """The ``[mismatch]`` section as name -> Range (scenario.mismatch), or None."""
+    if "mismatch" not in data:
+        return None
+    from .mismatch import parse_mismatch
+
+    return parse_mismatch(_section(data, "mismatch"))
 
 
 def _families(sec: dict) -> Families:

@@ -26,7 +26,7 @@ __all__ = [
     "robust_objective",
 ]
 
-COST_KINDS = ("reach", "whole", "iae")
+COST_KINDS = ("reach", "whole", "iae", "window")
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ def cost_column(cost: str) -> str:
         raise LinterpError(
             f"cost must be one of {', '.join(COST_KINDS)}; got {cost!r}", param="cost"
         )
-    return "iae" if cost == "iae" else f"cost_{cost}"
+    return "iae" if cost == "iae" else f"cost_{cost}"  # window: the named window's cost
 
 
 def robust_objective(C: np.ndarray, obj: Objective, feasible: np.ndarray) -> np.ndarray:

@@ -35,6 +35,7 @@ from ..core.families import family
 from ..core.trajectories import Reference
 from ..errors import LinterpError
 from ..plants import ActuatorDisturbance, Pioneer
+from ..plants.mismatch import AdditiveUncertainty
 from ..scenario.config import config_from_dict
 from ..scenario.sets import TUNING_STREAM, ScenarioSet
 from .backends import check_backend, map_chunks
@@ -99,14 +100,31 @@ def scenario_batch(sset: ScenarioSet, scenarios: list, reps: int):
     speeds0 = np.tile(np.stack([sc.speeds0 for sc in scenarios], axis=1), (1, reps))
     theta = np.tile(np.stack([sc.theta for sc in scenarios], axis=1), (1, reps))
     plant = set_plant(sset, scenarios[0].parameters, theta_rows=theta)
-    if any(sc.disturbance_bound > 0 for sc in scenarios):
+    if any(sc.actuated for sc in scenarios):
         deltas = np.stack([sc.deltas for sc in scenarios], axis=2)  # (N, 2, S)
         plant = ActuatorDisturbance(plant, np.tile(deltas, (1, 1, reps)))
+    if any(sc.E is not None for sc in scenarios):  # the additive E_n of eq. (18), per member
+        zero = np.zeros((N, 3))
+        E = np.stack([zero if sc.E is None else sc.E for sc in scenarios], axis=2)
+        plant = AdditiveUncertainty(plant, np.tile(E, (1, 1, reps)))
     if ref.n_steps != N:  # every drawn reference has exactly N + 1 samples (ScenarioSet._reference)
         raise LinterpError(
             f"scenario references have {ref.n_steps} steps; the set has {N}", param="scenarios"
         )
     return ref, pose0, speeds0, plant
+
+
+def scenario_mismatch(scenarios: list, reps: int) -> dict:
+    """The engine's ``measurement_noise`` (N + 1, 3, reps·S) and ``delay`` (reps·S,) of
+    the scenarios, each None when no scenario has one."""
+    out: dict = {"measurement_noise": None, "delay": None}
+    if any(sc.noise is not None for sc in scenarios):
+        n1 = next(sc.noise for sc in scenarios if sc.noise is not None).shape[0]
+        w = [np.zeros((n1, 3)) if sc.noise is None else sc.noise for sc in scenarios]
+        out["measurement_noise"] = np.tile(np.stack(w, axis=2), (1, 1, reps))
+    if any(sc.delay for sc in scenarios):
+        out["delay"] = np.tile(np.array([sc.delay for sc in scenarios], dtype=np.int64), reps)
+    return out
 
 
 def scenario_columns(values: dict, diverged_at: np.ndarray, window_start: np.ndarray) -> dict:
@@ -120,17 +138,42 @@ def scenario_columns(values: dict, diverged_at: np.ndarray, window_start: np.nda
         "reached_at": np.asarray(window_start, dtype=np.int64),
         "diverged_at": np.asarray(diverged_at, dtype=np.int64),
         "saturated_share": values["saturated_share"],
+        "reversing_share": values["reversing_share"],
+        "peak_error": values["peak_error"],
+        "jerk": values["jerk"],
+        "cost_window": values["cost"],  # run_block replaces it for a named window
     }
 
 
-def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: float) -> dict:
+def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: float,
+              window=None, start_n=None) -> dict:  # fmt: skip
     """Simulate ``controller`` (batch = candidates·S, member c·S + s) on the scenarios,
     costs-only, every metric accumulated online.
 
     The compiled loop runs it (:func:`linterp.native.loop.scenario_costs`, each scenario's
     arrays passed once); where it cannot (no extension, or a controller it does not
-    cover), the numpy engine does (:func:`run_block_numpy`).
+    cover), the numpy engine does (:func:`run_block_numpy`). With a ``late`` or
+    ``common`` :class:`~linterp.tuning.named_windows.NamedWindow` (``start_n``: the common
+    window's start per scenario), a second run gives ``cost_window``; otherwise
+    ``cost_window`` is the ``reach`` or ``whole`` cost.
     """
+    out = _run_window(sset, scenarios, controller, CostWindow(0.0, reach_distance))
+    kind = "reach" if window is None else window.kind
+    if kind in ("reach", "whole"):
+        out["cost_window"] = out["cost_reach" if kind == "reach" else "cost_whole"]
+        return out
+    starts = (
+        None
+        if start_n is None
+        else np.tile(np.asarray(start_n), controller.batch // len(scenarios))
+    )
+    second = _run_window(sset, scenarios, controller, window.cost_window(reach_distance, starts))
+    out["cost_window"] = second["cost_reach"]
+    return out
+
+
+def _run_window(sset: ScenarioSet, scenarios: list, controller, window: CostWindow) -> dict:
+    """One costs-only run of the block under ``window`` (its cost is ``cost_reach``)."""
     S = len(scenarios)
     if controller.batch % S:
         raise LinterpError(
@@ -144,22 +187,26 @@ def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: fl
 
         plant = set_plant(sset, scenarios[0].parameters)
         out = loop.scenario_costs(controller, scenarios, plant, sset.n_steps, sset.Ts,
-                                  reach_distance=reach_distance,
-                                  divergence_distance=sset.divergence_distance)  # fmt: skip
+                                  reach_distance=window.reach_distance or 0.0,
+                                  divergence_distance=sset.divergence_distance,
+                                  window=window)  # fmt: skip
         if out is not None:
             return scenario_columns(*out)
-    return run_block_numpy(sset, scenarios, controller, reach_distance)
+    return run_block_numpy(sset, scenarios, controller, window)
 
 
-def run_block_numpy(sset: ScenarioSet, scenarios: list, controller, reach_distance: float):
-    """:func:`run_block` on the numpy engine (the tiled batch of :func:`scenario_batch`)."""
+def run_block_numpy(sset: ScenarioSet, scenarios: list, controller, window):
+    """:func:`run_block` on the numpy engine (the tiled batch of :func:`scenario_batch`);
+    ``window`` a CostWindow, or a reach distance (m) for the window from reach."""
     S = len(scenarios)
+    if not isinstance(window, CostWindow):
+        window = CostWindow(0.0, window)
     ref, pose0, speeds0, plant = scenario_batch(sset, scenarios, controller.batch // S)
-    pl = plant.plant if isinstance(plant, ActuatorDisturbance) else plant
+    pl = set_plant(sset, scenarios[0].parameters)
     res = simulate(
         controller, plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=False,
-        window=CostWindow(0.0, reach_distance), divergence_distance=sset.divergence_distance,
-        saturation=(pl.u_max, pl.w_max),
+        window=window, divergence_distance=sset.divergence_distance,
+        saturation=(pl.u_max, pl.w_max), **scenario_mismatch(scenarios, controller.batch // S),
     )  # fmt: skip
     return scenario_columns(res.values, res.diverged_at, res.window_start)
 
@@ -188,12 +235,13 @@ def _check_options(controller, options: dict | None) -> None:
         )
 
 
-def _block_task(sset, scenarios, controller, p, draws, config_dict, v_law, options, reach):
+def _block_task(sset, scenarios, controller, p, draws, config_dict, v_law, options, reach,
+                window=None, start_n=None):  # fmt: skip
     """One chunk of candidates on every scenario (module level: any joblib backend)."""
     cfg = config_from_dict(config_dict)
     S = len(scenarios)
     ctrl = build_candidates(controller, p, np.repeat(draws, S, axis=0), cfg, v_law, options)
-    out = run_block(sset, scenarios, ctrl, reach)
+    out = run_block(sset, scenarios, ctrl, reach, window, start_n)
     out.update({k: np.asarray(v, dtype=float).copy() for k, v in ctrl.params().items()})
     return out
 
@@ -302,11 +350,15 @@ def evaluate(
     draw_columns: list | None = None,
     progress=None,
     scheduler: str | None = None,
+    window=None,
+    start_n=None,
 ) -> RobustResult:
     """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``; chunked over
     candidates (``chunk_size`` candidates per task); identical for any chunking, jobs and
     backend (``dask`` with the ``scheduler`` tcp://HOST:PORT of a Dask cluster).
-    ``progress(k)``, if given, hears the candidates done so far as the chunks finish."""
+    ``progress(k)``, if given, hears the candidates done so far as the chunks finish.
+    ``window`` (a :class:`~linterp.tuning.named_windows.NamedWindow`; ``start_n`` per
+    scenario for ``common``) gives the ``cost_window`` column."""
     import time
 
     if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
@@ -324,7 +376,8 @@ def evaluate(
     scenarios = sset.draw(seed, n_scenarios, stream=stream)
     v_law = v_law or cfg.get("controller.v_law")
     chunk = chunk_size or max(1, 2048 // n_scenarios)
-    tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
+    tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance,
+              window, start_n)
              for a in range(0, n, chunk)]  # fmt: skip
     parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
@@ -399,4 +452,8 @@ METRIC_COLUMNS = (
     "reached_at",
     "diverged_at",
     "saturated_share",
+    "reversing_share",
+    "peak_error",
+    "jerk",
+    "cost_window",
 )

@@ -43,6 +43,7 @@ static int check(Py_buffer *b, Py_ssize_t items, Py_ssize_t itemsize, const char
 static int fill(lt_loop *L, const int64_t *I, const double *F)
 {
     memset(L, 0, sizeof *L);
+    L->end_time = -1.0; /* the window never closes unless run_ext says otherwise */
     L->N = (int)I[I_N], L->B = (int)I[I_B], L->ns = (int)I[I_NS], L->ctrl = (int)I[I_CTRL];
     L->ng = (int)I[I_NG], L->plant = (int)I[I_PLANT], L->npp = (int)I[I_NPP];
     L->record = (int)I[I_RECORD];
@@ -202,9 +203,75 @@ static PyObject *loop_step(PyObject *self, PyObject *args)
     return result;
 }
 
+enum { /* the int64 header of run_ext's extras: xints[] */
+    X_HAS_E, X_RE, X_HAS_NOISE, X_RN, X_HAS_DELAY, X_HAS_START, X_NINTS
+};
+
+/* the persistent mismatch and the named windows of run_ext (see linterp_loop.h) */
+static int attach_ext(lt_loop *L, const int64_t *X, const double *XF, Py_buffer *e)
+{
+    Py_ssize_t B = L->B, N = L->N, RE = X[X_RE], RN = X[X_RN];
+    if (!(check(&e[0], X[X_HAS_E] ? RE * N * 3 : 0, 8, "E_rows") &&
+          check(&e[1], X[X_HAS_E] ? B : 0, 8, "E_idx") &&
+          check(&e[2], X[X_HAS_NOISE] ? RN * (N + 1) * 3 : 0, 8, "noise") &&
+          check(&e[3], X[X_HAS_NOISE] ? B : 0, 8, "noise_idx") &&
+          check(&e[4], X[X_HAS_DELAY] ? B : 0, 8, "delay") &&
+          check(&e[5], X[X_HAS_START] ? B : 0, 8, "start_n")))
+        return 0;
+    if ((X[X_HAS_E] && !check_indices(e[1].buf, B, RE, "E_idx")) ||
+        (X[X_HAS_NOISE] && !check_indices(e[3].buf, B, RN, "noise_idx")) ||
+        (X[X_HAS_DELAY] && !check_indices(e[4].buf, B, LT_DMAX + 1, "delay")))
+        return 0;
+    L->E_rows = X[X_HAS_E] ? e[0].buf : NULL, L->E_idx = X[X_HAS_E] ? e[1].buf : NULL;
+    L->noise = X[X_HAS_NOISE] ? e[2].buf : NULL;
+    L->noise_idx = X[X_HAS_NOISE] ? e[3].buf : NULL;
+    L->delay = X[X_HAS_DELAY] ? e[4].buf : NULL;
+    L->start_n = X[X_HAS_START] ? e[5].buf : NULL;
+    L->end_time = XF[0];
+    return 1;
+}
+
+/* run_ext(<the 19 buffers of run>, xints, xflts, E_rows, E_idx, noise, noise_idx, delay,
+ *         start_n): run() with the persistent mismatch and the named windows */
+static PyObject *loop_run_ext(PyObject *self, PyObject *args)
+{
+    (void)self;
+    Py_buffer b[NBUF + 8];
+    memset(b, 0, sizeof b);
+    if (!PyArg_ParseTuple(args, "y*y*y*y*y*y*y*y*y*y*y*y*y*w*w*w*w*w*w*y*y*y*y*y*y*y*y*",
+                          &b[0], &b[1], &b[2], &b[3], &b[4], &b[5], &b[6], &b[7], &b[8],
+                          &b[9], &b[10], &b[11], &b[12], &b[13], &b[14], &b[15], &b[16],
+                          &b[17], &b[18], &b[19], &b[20], &b[21], &b[22], &b[23], &b[24],
+                          &b[25], &b[26]))
+        return NULL;
+    PyObject *result = NULL;
+    lt_loop L;
+    const int64_t *I = b[0].buf;
+    if (check(&b[0], I_NINTS, 8, "ints") && check(&b[1], F_NFLTS, 8, "floats") &&
+        check(&b[19], X_NINTS, 8, "xints") && check(&b[20], 1, 8, "xflts") &&
+        fill(&L, I, b[1].buf) && check_all(&L, I, b) &&
+        check_indices(b[6].buf, L.B, I[I_R], "ref_idx") &&
+        check_indices(b[9].buf, L.B, I[I_P], "pp_idx") &&
+        (!I[I_D] || check_indices(b[12].buf, L.B, I[I_D], "dist_idx"))) {
+        attach(&L, I, b);
+        if (attach_ext(&L, b[19].buf, b[20].buf, &b[21])) {
+            int threads = (int)I[I_THREADS];
+            Py_BEGIN_ALLOW_THREADS
+            run_threads(&L, threads);
+            Py_END_ALLOW_THREADS
+            result = Py_NewRef(Py_None);
+        }
+    }
+    for (int i = 0; i < NBUF + 8; i++)
+        if (b[i].obj) PyBuffer_Release(&b[i]);
+    return result;
+}
+
 static PyMethodDef methods[] = {
     {"run", loop_run, METH_VARARGS, "Run a packed batch of closed loops (linterp.native.loop)."},
     {"step", loop_step, METH_VARARGS, "One sample of a packed batch (linterp.native.loop)."},
+    {"run_ext", loop_run_ext, METH_VARARGS,
+     "run() with persistent mismatch and named windows (linterp.native.loop)."},
     {NULL, NULL, 0, NULL},
 };
 
@@ -218,7 +285,8 @@ PyMODINIT_FUNC PyInit__loop(void)
     PyObject *m = PyModule_Create(&module);
     if (m && (PyModule_AddIntConstant(m, "NMET", LT_NMET) < 0 ||
               PyModule_AddIntConstant(m, "PMAX", LI_PMAX) < 0 ||
-              PyModule_AddIntConstant(m, "NMEM", LT_NMEM) < 0)) {
+              PyModule_AddIntConstant(m, "NMEM", LT_NMEM) < 0 ||
+              PyModule_AddIntConstant(m, "DMAX", LT_DMAX) < 0)) {
         Py_DECREF(m);
         return NULL;
     }

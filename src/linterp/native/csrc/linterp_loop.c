@@ -89,6 +89,10 @@ static void plant_step(const lt_loop *L, int b, int n, const member_plant *p, do
         kinematic_step(s, V, W, L->Ts);
     if (L->E)
         for (int q = 0; q < 3; q++) s[q] = s[q] + L->E[n * 3 + q];
+    if (L->E_rows) {
+        const double *e = L->E_rows + (L->E_idx[b] * (int64_t)L->N + n) * 3;
+        for (int q = 0; q < 3; q++) s[q] = s[q] + e[q];
+    }
 }
 
 static void record_state(const lt_loop *L, int b, int n, const double *s)
@@ -108,8 +112,8 @@ static void record_frozen(const lt_loop *L, int b, int from_state, int from_ctrl
 }
 
 /* sample n: divergence test, then the cost window and the whole-run sums; 0 if diverged */
-static int sample(const lt_loop *L, const double *ref, int n, const double *s, double *m,
-                  int *open, int64_t *start)
+static int sample(const lt_loop *L, int b, const double *ref, int n, const double *s,
+                  double *m, int *open, int64_t *start)
 {
     double ex = ref[n] - s[0], ey = ref[L->N + 1 + n] - s[1];
     double e2 = ex * ex + ey * ey;
@@ -117,28 +121,68 @@ static int sample(const lt_loop *L, const double *ref, int n, const double *s, d
     for (int q = 0; q < L->ns; q++) finite = finite && lt_finite(s[q]);
     if (!(finite && e2 <= L->div2)) return 0;
     int ok = n * L->Ts >= L->start_time - 1e-12 && (L->reach2 < 0 || e2 <= L->reach2);
+    if (L->start_n) ok = ok && n >= L->start_n[b];
     if (ok && !*open) {
         *start = n;
         *open = 1;
     }
-    if (*open) {
+    if (*open && (L->end_time < 0 || n * L->Ts <= L->end_time + 1e-12)) {
         m[LT_M_COST] += 0.5 * e2;
         m[LT_M_IAE] += sqrt(e2) * L->Ts;
         m[LT_M_ISE] += e2 * L->Ts;
+        m[LT_M_PEAK] = fmax(m[LT_M_PEAK], sqrt(e2));
     }
     m[LT_M_COST_WHOLE] += 0.5 * e2;
     m[LT_M_IAE_WHOLE] += sqrt(e2) * L->Ts;
     return 1;
 }
 
-static void count_control(const lt_loop *L, double V, double W, int open, double *m)
+static void count_control(const lt_loop *L, int n, double V, double W, int open, double *m)
 {
     double vw = V * V + W * W;
-    if (open) m[LT_M_EFFORT] += vw * L->Ts;
+    if (open && (L->end_time < 0 || n * L->Ts <= L->end_time + 1e-12)) m[LT_M_EFFORT] += vw * L->Ts;
     m[LT_M_EFFORT_WHOLE] += vw * L->Ts;
     m[LT_M_SATURATED] += fabs(V) > L->sat_V || fabs(W) > L->sat_W;
     m[LT_M_REVERSING] += V < 0.0;
     m[LT_M_CONTROLS] += 1.0;
+}
+
+/* the change of the command since the previous sample, for LT_M_JERK */
+static void count_jerk(const lt_loop *L, int n, double V, double W, double *prev, double *m)
+{
+    if (n > 0) {
+        double dv = V - prev[0], dw = W - prev[1];
+        m[LT_M_JERK] += (dv * dv + dw * dw) / L->Ts;
+    }
+    prev[0] = V;
+    prev[1] = W;
+}
+
+/* the pose the controller sees: the plant's, plus the member's measurement noise at n */
+static const double *measured(const lt_loop *L, int b, int n, const double *s, double *buf)
+{
+    if (!L->noise) return s;
+    const double *w = L->noise + (L->noise_idx[b] * (int64_t)(L->N + 1) + n) * 3;
+    for (int q = 0; q < L->ns; q++) buf[q] = s[q];
+    for (int q = 0; q < 3; q++) buf[q] = s[q] + w[q];
+    return buf;
+}
+
+/* the command the plant gets at n: the one computed d samples before, or, before
+ * sample d, the initial speeds of the state (zero for the kinematic plant) */
+static void delayed(const lt_loop *L, int b, int n, double *ring, double *V, double *W)
+{
+    int64_t d = L->delay ? L->delay[b] : 0;
+    if (d <= 0) return;
+    int slot = n % (LT_DMAX + 1);
+    ring[2 * slot] = *V, ring[2 * slot + 1] = *W;
+    if (n < d) {
+        *V = L->ns == 5 ? L->s0[(int64_t)b * L->ns + 3] : 0.0;
+        *W = L->ns == 5 ? L->s0[(int64_t)b * L->ns + 4] : 0.0;
+        return;
+    }
+    int old = (int)((n - d) % (LT_DMAX + 1));
+    *V = ring[2 * old], *W = ring[2 * old + 1];
 }
 
 static void run_member(const lt_loop *L, int b)
@@ -153,26 +197,29 @@ static void run_member(const lt_loop *L, int b)
     init_plant(L, b, &p);
     for (int q = 0; q < L->ns; q++) s[q] = L->s0[(int64_t)b * L->ns + q];
     for (int q = 0; q < LT_NMET; q++) m[q] = 0.0;
+    double sm[5], prev[2] = {0.0, 0.0}, ring[2 * (LT_DMAX + 1)];
     for (int n = 0; n <= L->N; n++) {
         if (L->record) record_state(L, b, n, s);
-        if (!sample(L, ref, n, s, m, &open, &start)) {
+        if (!sample(L, b, ref, n, s, m, &open, &start)) {
             div = n;
             if (L->record) record_frozen(L, b, n + 1, n, s);
             break;
         }
         if (n == L->N) break;
         double V, W;
-        control(L, ref, n, &c, s, &V, &W);
+        control(L, ref, n, &c, measured(L, b, n, s, sm), &V, &W);
         if (!(lt_finite(V) && lt_finite(W))) {
             div = n;
             if (L->record) record_frozen(L, b, n + 1, n, s);
             break;
         }
-        count_control(L, V, W, open, m);
+        count_control(L, n, V, W, open, m);
+        count_jerk(L, n, V, W, prev, m);
         if (L->record) {
             L->Vs[(int64_t)n * L->B + b] = V;
             L->Ws[(int64_t)n * L->B + b] = W;
         }
+        delayed(L, b, n, ring, &V, &W);
         plant_step(L, b, n, &p, s, V, W);
     }
     L->div[b] = div;

@@ -17,6 +17,8 @@ enum {
     LT_M_COST, LT_M_IAE, LT_M_ISE, LT_M_EFFORT, /* over the cost window (eq. 25) */
     LT_M_COST_WHOLE, LT_M_IAE_WHOLE, LT_M_EFFORT_WHOLE, /* over the whole run */
     LT_M_SATURATED, LT_M_REVERSING, LT_M_CONTROLS, /* counts of applied controls */
+    LT_M_PEAK, /* the largest position error inside the cost window */
+    LT_M_JERK, /* sum over n >= 1 of ((V_n - V_n-1)^2 + (W_n - W_n-1)^2) / Ts, whole run */
     LT_NMET
 };
 #define LT_NREF 6       /* x, y, dx, dy, ddx, ddy */
@@ -46,7 +48,17 @@ typedef struct {
     int64_t *div, *wstart;      /* (B) divergence sample, window start (-1: never) */
     int record;                 /* also write the traces below */
     double *states, *Vs, *Ws;   /* (N + 1, ns, B), (N, B), (N, B) */
+    /* persistent mismatch and named windows (all NULL / -1 by default: the paper's loop) */
+    const double *E_rows;       /* (RE, N, 3) per-member additive E_n of eq. (18), or NULL */
+    const int64_t *E_idx;       /* (B) member -> E row */
+    const double *noise;        /* (RN, N + 1, 3) pose measurement noise, or NULL */
+    const int64_t *noise_idx;   /* (B) member -> noise row */
+    const int64_t *delay;       /* (B) control delay in samples (<= LT_DMAX), or NULL */
+    const int64_t *start_n;     /* (B) first sample the window may open at, or NULL */
+    double end_time;            /* the window closes after this time; < 0: never */
 } lt_loop;
+
+#define LT_DMAX 64 /* the longest control delay, in samples */
 
 /* Run members lo..hi-1 of the batch. */
 void lt_run_members(const lt_loop *L, int lo, int hi);
