@@ -138,8 +138,8 @@ def test_delay_integer_range_and_probability():
 @pytest.mark.skipif(not native.available(), reason="compiled loop not built")
 def test_robust_block_with_every_feature_compiled_equals_numpy():
     from linterp.scenario.config import load_config
+    from linterp.scenario.windows import parse_window
     from linterp.tuning import robust
-    from linterp.tuning.named_windows import parse_window
 
     mm = {"gain_V": [-0.35, -0.15], "gain_W": [-0.25, 0.25], "theta_bias": [-0.1, 0.1], "wheel_radius": [-0.03, 0.03],
           "track": [-0.03, 0.03], "E_constant": [0, 1e-3], "E_ramp": [0, 1e-6], "noise_x": 0.005, "noise_y": 0.005,

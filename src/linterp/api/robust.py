@@ -22,6 +22,8 @@ def robust_tune(
     reach_distance: float = 0.05,
     antiwindup: str | None = None,
     max_saturated_share: float | None = None,
+    max_reversing_share: float | None = None,
+    window: str | None = None,
     method: str = "random",
     roots: str | None = None,
     complex_pair: bool = False,
@@ -43,7 +45,9 @@ def robust_tune(
     first ``n_scenarios`` scenarios of ``scenario_set`` (``nominal``, ``offset``,
     ``robust`` or a TOML file), ranked by ``objective`` (mean, max, quantile:q, cvar:a) of
     the per-scenario ``cost`` (reach, whole, iae); ``antiwindup`` (LI: none, conditional,
-    clamp:b, backcalc) and ``max_saturated_share`` as for ``linterp robust``.
+    clamp:b, backcalc), ``max_saturated_share`` and ``max_reversing_share`` (the largest
+    per-scenario share of V < 0) as for ``linterp robust``; ``window`` the named window
+    of the ``window`` cost (reach, whole, late:t1:t2; default the set's own).
     Three tables per p in ``out`` (matrix, candidates, history; names:
     :func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
     per p is returned.
@@ -55,13 +59,16 @@ def robust_tune(
     cfg = config_of(config, sets, root_box(roots))
     sset, obj, options = _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios,
                                       backend)  # fmt: skip
+    win = tuning_window(window or sset.window)
     specs = _robust_specs(cfg, ps, sset, n_scenarios, n=n, seed=seed, v_law=v_law, jobs=jobs, backend=backend,
                           controller=pair_family(controller, complex_pair), chunk_size=chunk_size,
                           reach_distance=reach_distance, options=options)  # fmt: skip
     out_dir = ensure_writable_dir(out)
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
                      reach_distance=reach_distance, options=options,
-                     max_saturated_share=max_saturated_share, chunk_size=chunk_size)  # fmt: skip
+                     max_saturated_share=max_saturated_share, chunk_size=chunk_size,
+                     max_reversing_share=max_reversing_share,
+                     window=win)  # fmt: skip
     stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
     runs = []
     for spec, stem in zip(specs, stems, strict=True):
@@ -71,6 +78,22 @@ def robust_tune(
         if on_result is not None:
             on_result(runs[-1])
     return runs
+
+
+def tuning_window(text: str):
+    """The named window of a tuning run: reach, whole or late:t1:t2 (common needs a
+    comparison of controllers, so it is for evaluation only)."""
+    from ..errors import LinterpError
+    from ..scenario.windows import parse_window
+
+    w = parse_window(text)
+    if w.kind == "common":
+        raise LinterpError(
+            "window must be reach, whole or late:t1:t2 for tuning; common needs a comparison "
+            "of controllers (linterp.api.evaluation)",
+            param="window",
+        )
+    return w
 
 
 def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Path]:

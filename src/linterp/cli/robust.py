@@ -86,13 +86,25 @@ _N = Annotated[
 ]
 _NScenarios = Annotated[int, typer.Option(min=1, help="Scenarios S per candidate.")]
 _Objective = Annotated[str, typer.Option(help="mean, max, quantile:q or cvar:a.")]
-_Cost = Annotated[str, typer.Option(help="Per-scenario cost: reach, whole or iae.")]
+_Cost = Annotated[
+    str, typer.Option(help="Per-scenario cost: reach, whole, iae or window (--window).")
+]
 _Reach = Annotated[float, typer.Option(help="Reach distance of the 'reach' cost, m.")]
 _Antiwindup = Annotated[
     str | None,
     typer.Option(help="LI anti-windup: none, conditional[:gate], clamp:b, backcalc[:K_aw]."),
 ]
 _MaxSat = Annotated[float | None, typer.Option(help="Bound on the mean saturated share.")]
+_MaxRev = Annotated[
+    float | None,
+    typer.Option(min=0.0, max=1.0, help="Bound on each scenario's share of samples with V < 0."),
+]
+_Window = Annotated[
+    str | None,
+    typer.Option(
+        help="Named window of --cost window: reach, whole or late:t1:t2 (default: the set's)."
+    ),
+]
 _Method = Annotated[
     Method,
     typer.Option(help="Search method: the paper's random draws, sobol, cmaes or tpe."),
@@ -110,6 +122,8 @@ def robust(
     reach_distance: _Reach = 0.05,
     antiwindup: _Antiwindup = None,
     max_saturated_share: _MaxSat = None,
+    max_reversing_share: _MaxRev = None,
+    window: _Window = None,
     method: _Method = Method.random,
     roots: RootsOpt = None,
     complex_pair: PairOpt = False,
@@ -132,6 +146,7 @@ def robust(
         robust_tune(p=p, scenario_set=scenario_set, n=n, n_scenarios=n_scenarios,
                     objective=objective, cost=cost, reach_distance=reach_distance,
                     antiwindup=antiwindup, max_saturated_share=max_saturated_share,
+                    max_reversing_share=max_reversing_share, window=window,
                     method=method.value, roots=value(roots), complex_pair=complex_pair,
                     seed=seed, config=config, sets=sets or (), out=out, v_law=value(v_law),
                     controller=value(controller), jobs=jobs, chunk_size=chunk_size,

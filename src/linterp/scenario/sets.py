@@ -220,6 +220,7 @@ class ScenarioSet:
     speeds: tuple | None = None  # (V, W) of a moving start; None: the reference's at t = 0
     families: Families = Families()
     mismatch: dict | None = None  # name -> Range of the [mismatch] section, or None
+    window: str = "reach"  # the named cost window the set asks its question in
 
     def family_of(self, traj: TrajectoryKind, at_rest: bool) -> str:
         """The family of a scenario drawn from entry ``traj`` (see :class:`Families`)."""
@@ -320,7 +321,7 @@ def _check_int(name: str, v, low: int) -> int:
 
 _TOP = {"set", "trajectory", "initial", "plant", "disturbance", "families", "mismatch"}
 _KEYS = {
-    "set": {"name", "description", "Ts", "duration", "divergence_distance"},
+    "set": {"name", "description", "Ts", "duration", "divergence_distance", "window"},
     "initial": {"offset", "bearing", "heading_error", "at_rest", "speeds"},
     "plant": {"parameters", "spread", "saturate"},
     "disturbance": {"probability", "bound"},
@@ -437,7 +438,20 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         speeds=_speeds(ini.get("speeds")),
         families=_families(_section(data, "families")),
         mismatch=_mismatch(data),
+        window=_window(s.get("window", "reach")),
     )
+
+
+def _window(text) -> str:
+    """The set's named window (linterp.scenario.windows), checked, as its label."""
+    from .windows import parse_window
+
+    if not isinstance(text, str):
+        raise LinterpError(f"scenario set key 'set.window' must be a string; got {text!r}")
+    try:
+        return parse_window(text).label
+    except LinterpError as exc:
+        raise LinterpError(f"scenario set key 'set.window': {exc}") from None
 
 
 def _mismatch(data: dict) -> dict | None:

@@ -153,7 +153,7 @@ def run_block(sset: ScenarioSet, scenarios: list, controller, reach_distance: fl
     The compiled loop runs it (:func:`linterp.native.loop.scenario_costs`, each scenario's
     arrays passed once); where it cannot (no extension, or a controller it does not
     cover), the numpy engine does (:func:`run_block_numpy`). With a ``late`` or
-    ``common`` :class:`~linterp.tuning.named_windows.NamedWindow` (``start_n``: the common
+    ``common`` :class:`~linterp.scenario.windows.NamedWindow` (``start_n``: the common
     window's start per scenario), a second run gives ``cost_window``; otherwise
     ``cost_window`` is the ``reach`` or ``whole`` cost.
     """
@@ -275,21 +275,32 @@ class RobustResult:
 
         return pd.DataFrame(self.columns)
 
-    def feasible(self, cost: str = "reach", max_saturated_share: float | None = None):
-        """Per candidate: a finite cost on every scenario and, with the bound, a mean
-        saturated share of at most ``max_saturated_share``."""
+    def feasible(self, cost: str = "reach", max_saturated_share: float | None = None,
+                 max_reversing_share: float | None = None):  # fmt: skip
+        """Per candidate: a finite cost on every scenario and, with the bounds, a mean
+        saturated share of at most ``max_saturated_share`` and a reversing share
+        (V < 0) of at most ``max_reversing_share`` in every scenario."""
         ok = np.isfinite(self.matrix(cost_column(cost))).all(axis=1)
+        return ok & self.constraints_met(max_saturated_share, max_reversing_share)
+
+    def constraints_met(self, max_saturated_share=None, max_reversing_share=None) -> np.ndarray:
+        """Per candidate: the bounds on the saturated and reversing shares hold."""
+        ok = np.ones(self.n, dtype=bool)
         if max_saturated_share is not None:
             ok &= self.matrix("saturated_share").mean(axis=1) <= max_saturated_share
+        if max_reversing_share is not None and "reversing_share" in self.columns:
+            ok &= self.matrix("reversing_share").max(axis=1) <= max_reversing_share
         return ok
 
-    def aggregates(self, cost: str = "reach", max_saturated_share: float | None = None):
-        """Per-candidate table: gains, feasibility, mean/median/q95/cvar0.9/max, saturation."""
+    def aggregates(self, cost: str = "reach", max_saturated_share: float | None = None,
+                   max_reversing_share: float | None = None):  # fmt: skip
+        """Per-candidate table: gains, feasibility, mean/median/q95/cvar0.9/max, saturation,
+        reversing, time to reach, peak error after reach and jerk."""
         import pandas as pd
 
         C = self.matrix(cost_column(cost))
         share = self.matrix("saturated_share")
-        feasible = self.feasible(cost, max_saturated_share)
+        feasible = self.feasible(cost, max_saturated_share, max_reversing_share)
         df = pd.DataFrame({"sim": np.arange(self.n)})
         for j, c in enumerate(self.draw_columns):
             df[c] = self.draws[:, j]
@@ -302,7 +313,23 @@ class RobustResult:
             df[obj] = robust_objective(C, parse_objective(obj), feasible)
         df["saturated_share_mean"] = share.mean(axis=1)
         df["saturated_share_max"] = share.max(axis=1)
+        if "reversing_share" in self.columns:
+            _beside_the_cost(df, self)
         return df
+
+
+def _beside_the_cost(df, res: RobustResult) -> None:
+    """The metrics beside the cost, per candidate: reversing share (mean, max), median
+    time to reach (s; inf if more than half never reach), median peak error after
+    reach (m), mean jerk of the commands."""
+    rev = res.matrix("reversing_share")
+    df["reversing_share_mean"] = rev.mean(axis=1)
+    df["reversing_share_max"] = rev.max(axis=1)
+    reached = res.matrix("reached_at").astype(float)
+    t_reach = np.where(reached >= 0, reached * res.meta.get("Ts", 0.1), np.inf)
+    df["time_to_reach_median"] = np.quantile(t_reach, 0.5, axis=1, method="higher")
+    df["peak_error_median"] = np.quantile(res.matrix("peak_error"), 0.5, axis=1, method="higher")
+    df["jerk_mean"] = res.matrix("jerk").mean(axis=1)
 
 
 def _run_blocks(tasks: list[tuple], jobs: int, backend: str, progress=None,
@@ -357,7 +384,7 @@ def evaluate(
     candidates (``chunk_size`` candidates per task); identical for any chunking, jobs and
     backend (``dask`` with the ``scheduler`` tcp://HOST:PORT of a Dask cluster).
     ``progress(k)``, if given, hears the candidates done so far as the chunks finish.
-    ``window`` (a :class:`~linterp.tuning.named_windows.NamedWindow`; ``start_n`` per
+    ``window`` (a :class:`~linterp.scenario.windows.NamedWindow`; ``start_n`` per
     scenario for ``common``) gives the ``cost_window`` column."""
     import time
 
@@ -392,8 +419,13 @@ def evaluate(
     return RobustResult(
         family(controller).name, p, sset.name, n, n_scenarios, seed, stream,
         list(draw_columns or [f"d{j}" for j in range(draws.shape[1])]), draws, long, gains,
-        reach_distance, time.perf_counter() - t0, labels=family_labels(scenarios),
+        reach_distance, time.perf_counter() - t0, meta={"Ts": sset.Ts, "window": _label(window)},
+        labels=family_labels(scenarios),
     )  # fmt: skip
+
+
+def _label(window) -> str:
+    return "reach" if window is None else window.label
 
 
 # A drawn scenario holds its reference (the arrays of n_steps + 1 samples) and a few small

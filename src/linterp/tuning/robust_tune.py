@@ -95,6 +95,8 @@ def robust_meta(sset, spec: RunSpec, res, obj: Objective, evaluator: dict, antiw
         "cost": evaluator["cost"], "reach_distance": evaluator["reach_distance"],
         "antiwindup": antiwindup or "none", "antiwindup_options": evaluator["options"],
         "max_saturated_share": evaluator["max_saturated_share"], "method": method,
+        "max_reversing_share": evaluator.get("max_reversing_share"),
+        "window": res.meta.get("window", "reach"),
         "wall_time_s": round(res.wall_time, 3), "peak_memory_mb": peak_memory_mb(),
         "jobs": spec.jobs, "backend": spec.backend, "draw_columns": res.draw_columns,
         "gain_columns": res.gain_columns,
@@ -105,15 +107,17 @@ def _candidates(res, obj: Objective, meta: dict, families=None):
     """The per-candidate table with the run's objective as its ``objective`` column;
     with ``families`` that stratify (:mod:`linterp.tuning.strata`), the objective is the
     stratified one and every family's value is a column ``family:NAME``."""
-    agg = res.aggregates(meta["cost"], meta["max_saturated_share"])
+    max_rev = meta.get("max_reversing_share")
+    agg = res.aggregates(meta["cost"], meta["max_saturated_share"], max_rev)
     if families is not None and families.stratify and res.labels is not None:
         from .strata import stratified_objective
 
         C = res.matrix(cost_column(meta["cost"]))
         div = res.matrix("diverged_at") >= 0
         comb, per = stratified_objective(C, res.labels, obj, families, div)
-        bound = meta["max_saturated_share"]  # the families decide finiteness, not every cost
-        ok = np.ones(res.n, dtype=bool) if bound is None else agg["saturated_share_mean"] <= bound
+        ok = res.constraints_met(
+            meta["max_saturated_share"], max_rev
+        )  # the families decide finiteness
         agg["objective"] = np.where(ok, comb, np.inf)
         agg["feasible"] = np.isfinite(agg["objective"].to_numpy())
         for f, v in per.items():

@@ -72,11 +72,14 @@ class SetEvaluator:
     def __init__(self, sset, spec: RunSpec, *, n_scenarios: int, objective: str, cost: str,
                  reach_distance: float = 0.05, options: dict | None = None,
                  max_saturated_share: float | None = None, progress=None,
-                 chunk_size: int | None = None):  # fmt: skip
+                 chunk_size: int | None = None, max_reversing_share: float | None = None,
+                 window=None):  # fmt: skip
         self.sset, self.spec, self.S = sset, spec, n_scenarios
         self.obj, self.cost = parse_objective(objective), cost
-        self.kw = dict(reach_distance=reach_distance, options=options or {}, chunk_size=chunk_size)
+        self.kw = dict(reach_distance=reach_distance, options=options or {}, chunk_size=chunk_size,
+                       window=window)  # fmt: skip
         self.max_sat, self.results = max_saturated_share, []
+        self.max_rev = max_reversing_share
         # ``progress(k)``: candidates done so far, over all batches, as blocks finish
         self.progress, self.done = progress, 0
         cost_column(cost)
@@ -93,7 +96,16 @@ class SetEvaluator:
         self.results.append(res)
         C = res.matrix(cost_column(self.cost))
         out = {g: res.matrix(g)[:, 0] for g in res.gain_columns}
-        out["cost"] = robust_objective(C, self.obj, res.feasible(self.cost, self.max_sat))
+        feasible = res.feasible(self.cost, self.max_sat, self.max_rev)
+        out["cost"] = robust_objective(C, self.obj, feasible)
+        fam = self.sset.families
+        if fam.stratify and res.labels is not None:  # the set's families decide
+            from .strata import stratified_objective
+
+            comb, _ = stratified_objective(
+                C, res.labels, self.obj, fam, res.matrix("diverged_at") >= 0
+            )
+            out["cost"] = np.where(res.constraints_met(self.max_sat, self.max_rev), comb, np.inf)
         # how infeasible: the search ranks infeasible candidates by it (optimize.told)
         out["infeasible_share"] = (~np.isfinite(C)).mean(axis=1)
         return out

@@ -19,6 +19,7 @@ from ..io.names import check_label
 from ..io.results import family_of, read_tune
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
+from ..scenario.windows import parse_window
 from .objectives import cost_column
 from .robust import METRIC_COLUMNS, check_run, check_scenario_memory, evaluate
 from .statistics import validation_summary
@@ -80,10 +81,12 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     check_scenario_memory(sset, 1, n_scenarios)
     if out is not None:
         ensure_writable_dir(out)
+    window = parse_window(meta.get("window") or sset.window)
     res = evaluate(
         sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
         v_law=meta.get("v_law"), options=options, draw_columns=cols,
+        window=None if window.kind == "common" else window,
     )  # fmt: skip
     c = res.matrix(cost_column(cost))[0]
     summary = validation_summary(c, res.matrix("diverged_at")[0] >= 0, threshold, confidence)
@@ -105,6 +108,8 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
+        window=window.label, reversing_share_mean=float(table["reversing_share"].mean()),
+        reversing_share_max=float(table["reversing_share"].max()),
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     return summary, table
