@@ -160,3 +160,41 @@ def test_robust_block_with_every_feature_compiled_equals_numpy():
         for k in want:
             assert np.asarray(got[k]).tobytes() == np.asarray(want[k]).tobytes(), k
     assert {sc.delay for sc in scen} != {0}
+
+
+def test_question_sets_ask_one_question_each():
+    from linterp.scenario.sets import load_scenario_set
+
+    ap = load_scenario_set("approach").draw(0, 16)
+    assert all(
+        sc.at_rest and sc.offset >= 0.2 and sc.gain is None and sc.noise is None for sc in ap
+    )
+    mm = load_scenario_set("mismatch")
+    assert mm.window == "late:20:40"
+    for sc in mm.draw(0, 16):
+        assert not sc.at_rest and sc.offset <= 0.1 and sc.E is not None
+        assert -0.35 * 1.02 - 0.02 <= sc.gain[0] <= -0.15 * 0.98 + 0.02 + 1e-12
+    lim = load_scenario_set("limits")
+    assert lim.families.unpassable == ("squares",)
+    assert {sc.family for sc in lim.draw(0, 40)} == {
+        "fast circles",
+        "tight circles",
+        "fast lemniscates",
+        "squares",
+    }
+    nd = load_scenario_set("noise-delay").draw(0, 16)
+    assert all(sc.noise is not None and 0 <= sc.delay <= 3 and sc.E is None for sc in nd)
+
+
+def test_composed_set_keeps_each_members_draw():
+    from linterp.scenario.sets import load_scenario_set
+
+    rf = load_scenario_set("robust-families")
+    assert "limits:squares" in rf.families.unpassable and rf.families.stratify
+    members = {m.name: m for m, _ in rf.members}
+    for sc in rf.draw(3, 24):
+        name, fam = sc.family.split(":", 1)
+        own = members[name].draw_one(3, sc.index)
+        assert own.family == fam and own.pose0.tobytes() == sc.pose0.tobytes()
+        assert own.theta.tobytes() == sc.theta.tobytes() and own.delay == sc.delay
+    assert len({sc.family.split(":")[0] for sc in rf.draw(3, 24)}) == 4

@@ -50,13 +50,17 @@ def _same(a, b) -> bool:
 
 
 def test_packaged_sets_load():
-    assert packaged_sets() == ["nominal", "offset", "robust"]
+    # the three sets of the redesign and the question sets of the evaluation
+    assert packaged_sets() == sorted(
+        ["nominal", "offset", "robust", "approach", "mismatch", "limits", "noise-delay",
+         "robust-families"]
+    )  # fmt: skip
     for name in packaged_sets():
         s = load_scenario_set(name)
         assert s.name == name and s.n_steps == round(s.duration / s.Ts)
 
 
-@pytest.mark.parametrize("name", ["offset", "robust"])
+@pytest.mark.parametrize("name", ["offset", "robust", "mismatch", "noise-delay", "robust-families"])
 def test_draws_reproducible_and_chunking_invariant(name):
     s = load_scenario_set(name)
     whole = s.draw(7, 10)

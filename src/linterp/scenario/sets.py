@@ -221,6 +221,7 @@ class ScenarioSet:
     families: Families = Families()
     mismatch: dict | None = None  # name -> Range of the [mismatch] section, or None
     window: str = "reach"  # the named cost window the set asks its question in
+    members: tuple = ()  # ((ScenarioSet, weight), ...) of a composed set, else empty
 
     def family_of(self, traj: TrajectoryKind, at_rest: bool) -> str:
         """The family of a scenario drawn from entry ``traj`` (see :class:`Families`)."""
@@ -241,6 +242,8 @@ class ScenarioSet:
 
     def draw_one(self, seed: int, i: int, stream: int = TUNING_STREAM) -> DrawnScenario:
         """Scenario i: a fixed layout of uniform numbers from SeedSequence(seed, (1000, stream, i))."""
+        if self.members:
+            return self._draw_member(seed, i, stream)
         rng = np.random.default_rng(
             np.random.SeedSequence(seed, spawn_key=(SCENARIO_KEY, stream, i))
         )
@@ -286,6 +289,20 @@ class ScenarioSet:
 
         return draw_mismatch(self, sc, seed, stream)
 
+    def _draw_member(self, seed: int, i: int, stream: int) -> DrawnScenario:
+        """Scenario i of a composed set: a member drawn by weight from
+        SeedSequence(seed, (1000, stream, i, 4)), then that member's own scenario i; its
+        family is ``member:family``."""
+        import dataclasses
+
+        rng = np.random.default_rng(
+            np.random.SeedSequence(seed, spawn_key=(SCENARIO_KEY, stream, i, 4))
+        )
+        w = np.array([m[1] for m in self.members])
+        member = self.members[_pick(rng.random(), w / w.sum())][0]
+        sc = member.draw_one(seed, i, stream)
+        return dataclasses.replace(sc, family=f"{member.name}:{sc.family}")
+
     def _reference(self, traj: TrajectoryKind, params: dict, u_path: float) -> Reference:
         """The entry's reference over exactly n_steps + 1 samples at Ts."""
         Ts, dur = self.Ts, self.duration
@@ -321,7 +338,10 @@ def _check_int(name: str, v, low: int) -> int:
 
 _TOP = {"set", "trajectory", "initial", "plant", "disturbance", "families", "mismatch"}
 _KEYS = {
-    "set": {"name", "description", "Ts", "duration", "divergence_distance", "window"},
+    "set": {
+        "name", "description", "Ts", "duration", "divergence_distance", "window", "compose",
+        "weights",
+    },
     "initial": {"offset", "bearing", "heading_error", "at_rest", "speeds"},
     "plant": {"parameters", "spread", "saturate"},
     "disturbance": {"probability", "bound"},
@@ -393,6 +413,8 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
     name = s.get("name")
     if not isinstance(name, str) or not name:
         raise LinterpError("scenario set key 'set.name' must be a non-empty string")
+    if "compose" in s:
+        return _composed(data, s, base, source)
     Ts = _number("set.Ts", s.get("Ts", 0.1), 0.0, 10.0, low_open=True)
     duration = _number("set.duration", s.get("duration", 60.0), Ts, 1e5)
     entries = data.get("trajectory")
@@ -440,6 +462,47 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         mismatch=_mismatch(data),
         window=_window(s.get("window", "reach")),
     )
+
+
+def _composed(data: dict, s: dict, base: Path, source: str) -> ScenarioSet:
+    """A set composed of other sets (``set.compose``: names or files, ``set.weights``):
+    each member keeps its trajectories, start, plant, disturbance and mismatch; they must
+    share Ts and the duration. The composed set's families are ``member:family``; a
+    member's unpassable families stay unpassable."""
+    import dataclasses
+
+    names = s["compose"]
+    if not isinstance(names, list) or not names or not all(isinstance(x, str) for x in names):
+        raise LinterpError("scenario set key 'set.compose' must be a non-empty list of set names")
+    extra = sorted(set(data) - {"set", "families"})
+    if extra:
+        raise LinterpError(
+            f"a composed scenario set has only [set] and [families]; got [{extra[0]}]"
+        )
+    weights = s.get("weights", [1.0] * len(names))
+    if not isinstance(weights, list) or len(weights) != len(names):
+        raise LinterpError("scenario set key 'set.weights' must give one weight per composed set")
+    ws = [_number(f"set.weights[{j}]", w, 0.0, 1e6, low_open=True) for j, w in enumerate(weights)]
+    members = [load_scenario_set(n if not n.endswith(".toml") else base / n) for n in names]
+    first = members[0]
+    for m in members[1:]:
+        if (
+            abs(m.Ts - first.Ts) > 1e-12
+            or m.n_steps != first.n_steps
+            or m.saturate != first.saturate
+        ):
+            raise LinterpError(
+                f"composed set '{m.name}' has Ts={m.Ts}, {m.n_steps} steps; '{first.name}' has "
+                f"Ts={first.Ts}, {first.n_steps}: they must be equal (and both saturate or not)"
+            )
+    fam = _families(_section(data, "families"))
+    unpass = tuple(f"{m.name}:{u}" for m in members for u in m.families.unpassable)
+    fam = dataclasses.replace(fam, by="label", unpassable=tuple(fam.unpassable) + unpass)
+    return dataclasses.replace(
+        first, name=s["name"], description=str(s.get("description", "")), source=source,
+        families=fam, window=_window(s.get("window", "reach")), mismatch=None,
+        members=tuple(zip(members, ws, strict=True)),
+    )  # fmt: skip
 
 
 def _window(text) -> str:
