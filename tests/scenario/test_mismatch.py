@@ -175,12 +175,14 @@ def test_question_sets_ask_one_question_each():
         assert not sc.at_rest and sc.offset <= 0.1 and sc.E is not None
         assert -0.35 * 1.02 - 0.02 <= sc.gain[0] <= -0.15 * 0.98 + 0.02 + 1e-12
     lim = load_scenario_set("limits")
-    assert lim.families.unpassable == ("squares",)
-    assert {sc.family for sc in lim.draw(0, 40)} == {
+    assert lim.families.unpassable == ("squares", "beyond the speed limit")
+    fams = {sc.family for sc in lim.draw(0, 60)}
+    assert fams == {
         "fast circles",
         "tight circles",
         "fast lemniscates",
         "squares",
+        "beyond the speed limit",
     }
     nd = load_scenario_set("noise-delay").draw(0, 16)
     assert all(sc.noise is not None and 0 <= sc.delay <= 3 and sc.E is None for sc in nd)

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import LinterpError
 
-__all__ = ["Margin", "margin", "STEPS", "table1_cost"]
+__all__ = ["Margin", "margin", "STEPS", "table1_cost", "valid_rows"]
 
 STEPS = np.geomspace(1e-4, 0.2, 34)  # relative steps probed along each axis
 
@@ -109,7 +109,7 @@ def table1_cost(p: int, config="configs/table1.toml", controller=None) -> Callab
 
     def cost(draws: np.ndarray) -> np.ndarray:
         draws = np.atleast_2d(draws)
-        ok = np.array([_valid(spec, row) for row in draws])
+        ok = valid_rows(spec.family, spec.p, spec.Ts, draws, spec.options)
         out = np.full(draws.shape[0], np.inf)  # outside the stable root set: a cliff
         if ok.any():
             res = run_chunk(spec, draws[ok])
@@ -119,11 +119,15 @@ def table1_cost(p: int, config="configs/table1.toml", controller=None) -> Callab
     return cost
 
 
-def _valid(spec, row: np.ndarray) -> bool:
-    """Whether the family builds a controller from this draw (roots stable, real or a
-    valid complex pair): a step past the stability boundary costs +inf."""
-    try:
-        spec.family.build(row[None, :], spec.p, spec.Ts, spec.options)
-    except LinterpError:
-        return False
-    return True
+def valid_rows(family, p: int, Ts: float, draws: np.ndarray, options=None) -> np.ndarray:
+    """Per draw: whether the family builds a controller from it (roots stable, real or a
+    valid complex pair); a step past the stability boundary costs +inf."""
+
+    def ok(row) -> bool:
+        try:
+            family.build(row[None, :], p, Ts, options or {})
+        except LinterpError:
+            return False
+        return True
+
+    return np.array([ok(row) for row in np.atleast_2d(draws)], dtype=bool)
