@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.families import family
 from ..scenario.sets import VALIDATION_STREAM
 from ..scenario.windows import NamedWindow, common_start, parse_window
-from ..core.families import family
 from .margin import Margin, margin, valid_rows
 from .objectives import cvar, parse_objective
 from .robust import antiwindup_for_set, evaluate
