@@ -78,15 +78,32 @@ def claims(rows: pd.DataFrame) -> pd.DataFrame:
             med = [_by(g, gains, c, fam, "median") for c in lbl]
             falls = med[0] > med[1] > med[2]
             lowest = bool(np.isfinite(med[2]) and med[2] <= min(med[0], med[1]))
-            sub = g[(g.gains == gains) & g.controller.isin(lbl + (["VFO"] if gains == "robust" else []))]
-            follow = len(sub) >= 3 and bool((sub.infinite == 0).all() and (sub.peak_error_median <= 0.1).all())
+            sub = g[
+                (g.gains == gains) & g.controller.isin(lbl + (["VFO"] if gains == "robust" else []))
+            ]
+            follow = len(sub) >= 3 and bool(
+                (sub.infinite == 0).all() and (sub.peak_error_median <= 0.1).all()
+            )
+            if g.window.iloc[0] == "whole":  # the peak error would include the approach
+                follow = None
             c2, c4 = _by(g, gains, lbl[1], fam, "median"), _by(g, "robust", "VFO", fam, "median")
-            similar = (np.isfinite(c2) and np.isfinite(c4) and max(c2, c4) <= 1.25 * min(c2, c4)) if gains == "robust" else None
+            similar = (
+                (np.isfinite(c2) and np.isfinite(c4) and max(c2, c4) <= 1.25 * min(c2, c4))
+                if gains == "robust"
+                else None
+            )
             out.append({"set": s, "family": fam, "gains": gains + aw, "median p=0": med[0],
                         "median p=1": med[1], "median p=2": med[2], "cost falls with p": falls,
                         "C3 lowest (of the LI)": lowest, "all reach and follow": follow,
                         "C4 similar to C2 (1.25x)": similar})  # fmt: skip
     return pd.DataFrame(out)
+
+
+def _tri(v):
+    """True, False or None (not judged) from a table cell (NaN, None, '' read as None)."""
+    if v is None or (isinstance(v, float) and np.isnan(v)) or v == "":
+        return None
+    return bool(v) if not isinstance(v, str) else v == "True"
 
 
 def _g(x: float) -> str:
@@ -99,7 +116,7 @@ def markdown(rows: pd.DataFrame, optima: pd.DataFrame, cl: pd.DataFrame, args, w
              f"controller, validation on {args.n_validation} fresh scenarios (stream 1), seed 0, "
              f"roots in the box of configs/table1.toml; {wall:.0f} s on the shared 2-core machine "
              "(nice). Cost: eq. (25) on each set's window; `common`: from the sample where the "
-             "last of the nine controllers reached. Made by `scripts/evaluation.py`.", ""]  # fmt: skip
+             "last of the six tuned controllers reached (the Table 1 gains are judged on it too). Made by `scripts/evaluation.py`.", ""]  # fmt: skip
     for s, g in rows.groupby("set", sort=False):
         fams = [f for f in dict.fromkeys(g.family) if f != "all"]
         win = g.window.iloc[0]
@@ -109,7 +126,10 @@ def markdown(rows: pd.DataFrame, optima: pd.DataFrame, cl: pd.DataFrame, args, w
                   "| controller | gains | " + " | ".join(f + (" *(unpassable)*" if g[g.family == f].unpassable.iloc[0] else "") for f in fams) + " | all | common (all) | reversing | never finite |",
                   "|---|---|" + "---|" * (len(fams) + 4)]  # fmt: skip
         for (ctrl, gains), h in g.groupby(["controller", "gains"], sort=False):
-            cells = [f"{_g(_by(h, gains, ctrl, f, 'median'))} / {_g(_by(h, gains, ctrl, f, 'cvar0.9'))}" for f in fams + ["all"]]
+            cells = [
+                f"{_g(_by(h, gains, ctrl, f, 'median'))} / {_g(_by(h, gains, ctrl, f, 'cvar0.9'))}"
+                for f in fams + ["all"]
+            ]
             al = h[h.family == "all"].iloc[0]
             cells.append(f"{_g(al.median_common)} / {_g(al['cvar0.9_common'])}")
             cells.append(f"{al.reversing_share:.3f}")
@@ -129,7 +149,7 @@ def markdown(rows: pd.DataFrame, optima: pd.DataFrame, cl: pd.DataFrame, args, w
             yn = {True: "holds", False: "fails", None: "—"}
             lines.append(f"| {r.family} | {r.gains} | {_g(r['median p=0'])} | {_g(r['median p=1'])} | {_g(r['median p=2'])} | "
                          f"{yn[bool(r['cost falls with p'])]} | {yn[bool(r['C3 lowest (of the LI)'])]} | "
-                         f"{yn[bool(r['all reach and follow'])]} | {yn[r['C4 similar to C2 (1.25x)'] if r['C4 similar to C2 (1.25x)'] is not None else None]} |")  # fmt: skip
+                         f"{yn[_tri(r['all reach and follow'])]} | {yn[_tri(r['C4 similar to C2 (1.25x)'])]} |")  # fmt: skip
         lines.append("")
     return "\n".join(lines)
 
@@ -141,7 +161,23 @@ def main() -> None:
     ap.add_argument("--n-validation", type=int, default=256)
     ap.add_argument("--sets", default=",".join(SETS))
     ap.add_argument("--out", type=Path, default=ROOT / "results/evaluation")
+    ap.add_argument(
+        "--from-csv", action="store_true", help="rebuild claims and summary from the CSVs"
+    )
     args = ap.parse_args()
+    if args.from_csv:
+        rows = pd.read_csv(args.out / "evaluation.csv", keep_default_na=False, na_values=[""])
+        optima = pd.read_csv(args.out / "optima.csv")
+        rows["unpassable"] = rows["unpassable"].astype(str) == "True"
+        cl = claims(rows)
+        cl.to_csv(args.out / "claims.csv", index=False, float_format="%.6g")
+        wall = (
+            float((args.out / "wall_s.txt").read_text())
+            if (args.out / "wall_s.txt").exists()
+            else 0.0
+        )
+        (args.out / "summary.md").write_text(markdown(rows, optima, cl, args, wall))
+        return
     cfg = load_config(ROOT / "configs/table1.toml")
     t0 = time.perf_counter()
     rows, optima = [], []
@@ -156,7 +192,9 @@ def main() -> None:
     rows.to_csv(args.out / "evaluation.csv", index=False, float_format="%.6g")
     optima.to_csv(args.out / "optima.csv", index=False, float_format="%.6g")
     cl.to_csv(args.out / "claims.csv", index=False, float_format="%.6g")
-    (args.out / "summary.md").write_text(markdown(rows, optima, cl, args, time.perf_counter() - t0))
+    wall = time.perf_counter() - t0
+    (args.out / "wall_s.txt").write_text(f"{wall:.0f}\n")
+    (args.out / "summary.md").write_text(markdown(rows, optima, cl, args, wall))
 
 
 if __name__ == "__main__":

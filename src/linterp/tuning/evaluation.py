@@ -7,7 +7,7 @@ stratified objective of :mod:`linterp.tuning.strata` on the set's window, and gi
 margin of the optimum (:mod:`linterp.tuning.margin`) under that same objective.
 :func:`validate_entries` runs every entry (tuned or given gains, e.g. Table 1's) on the
 same fresh validation scenarios, and adds the common window of the comparison: per
-scenario, from the sample where the last of the entries reached. :func:`family_rows`
+scenario, from the sample where the last of the tuned entries reached. :func:`family_rows`
 gives the per-family numbers of the tables: median and CVaR_0.9 of the window's cost
 and of the common window's, runs never finite, reversing and saturated shares, time to
 reach and the peak error after reach. docs/robust-tuning.md.
@@ -124,7 +124,10 @@ def validate_entries(sset, cfg, entries: list[Entry], *, n_scenarios: int, seed:
     done = [e for e in entries if e.validation]
     if not done:
         return np.array([])
-    start = common_start(np.stack([e.validation["reached_at"] for e in done]))
+    # the comparison is between the controllers tuned here; given gains (Table 1's) that
+    # never reach would keep the common window shut for everyone
+    tuned = [e for e in done if e.source == "robust"] or done
+    start = common_start(np.stack([e.validation["reached_at"] for e in tuned]))
     common = NamedWindow("common")
     for e in done:
         options = antiwindup_for_set(sset, e.antiwindup)[0]
