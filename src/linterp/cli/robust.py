@@ -44,6 +44,27 @@ def _fmt_gains(row, cols) -> str:
     return ", ".join(f"{c}={row[c]:.5g}" for c in cols)
 
 
+def _family_lines(agg, meta) -> list[str]:
+    """The best candidate's objective per family, when the set stratifies (unpassable
+    families marked: they never enter the objective)."""
+    import numpy as np
+
+    cols = [c for c in agg.columns if str(c).startswith("family:")]
+    obj = agg["objective"].to_numpy()
+    if not cols or not np.isfinite(obj).any():
+        return []
+    b = int(np.argmin(obj))
+    unpass = set((meta.get("families") or {}).get("unpassable", []))
+    out = [
+        f"  families    {meta['families']['aggregate']} of the per-family values (best, sim {b}):"
+    ]
+    for c in cols:
+        name = c.split(":", 1)[1]
+        mark = "  (unpassable)" if name in unpass else ""
+        out.append(f"    {name:<28} {agg[c].iloc[b]:.6g}{mark}")
+    return out
+
+
 def robust_summary(run) -> str:
     """The lines printed for a finished p of robust tuning."""
     import numpy as np
@@ -64,6 +85,7 @@ def robust_summary(run) -> str:
         lines.append(
             f"  best {name:<10} {col.iloc[b]:.6g}  (sim {b}; {_fmt_gains(row, res.gain_columns)})"
         )
+    lines += _family_lines(agg, meta)
     mem = meta["peak_memory_mb"]
     lines.append(
         f"  wall time   {res.wall_time:.1f} s; peak memory {mem['self']:.0f} MB (workers {mem['children']:.0f} MB)"
@@ -163,8 +185,23 @@ def _validate_text(s: dict, path: Path) -> str:
         f"95th percentile {s['p95']:.4g}   max {s['max']:.4g}\n"
         f"  P(cost > {s['threshold']:g}): {s['exceedances']}/{s['n_scenarios']} = {s['exceedance_rate']:.4g}, "
         f"upper bound {s['exceedance_upper_bound']:.4g} at confidence {s['confidence']:g} (Clopper-Pearson)\n"
+        f"{_validate_families(s)}"
         f"  wrote {path} and .parquet"
     )  # fmt: skip
+
+
+def _validate_families(s: dict) -> str:
+    """One line per family: n, median, CVaR_0.9, never finite (unpassable marked)."""
+    rows = s.get("families") or []
+    if len(rows) < 2:
+        return ""
+    out = ["  per family (median / cvar:0.9 / never finite):"]
+    for r in rows:
+        mark = "  (unpassable)" if r["unpassable"] else ""
+        out.append(
+            f"    {r['family']:<28} n={r['n']:<4} {r['quantile:0.5']:.4g} / {r['cvar:0.9']:.4g} / {r['infinite']}{mark}"
+        )
+    return "\n".join(out) + "\n"
 
 
 def validate(

@@ -77,8 +77,9 @@ def stratified_objective(C, labels, obj: Objective, families, diverged=None):
 
 
 def family_summary(costs, labels, families, objectives=("quantile:0.5", "cvar:0.9")) -> list:
-    """Per family of one gain vector's validation costs: n, the objectives, never finite
-    count and whether the set flags the family unpassable (rows of a report table)."""
+    """Per family of one gain vector's validation costs: n, the objectives (a quantile
+    as an observed cost, numpy's "higher"), never finite count and whether the set flags
+    the family unpassable (rows of a report table)."""
     from .objectives import parse_objective
 
     costs = np.asarray(costs, dtype=float)
@@ -88,7 +89,11 @@ def family_summary(costs, labels, families, objectives=("quantile:0.5", "cvar:0.
         c = costs[labels == f]
         row = {"family": f, "n": int(c.size), "infinite": int((~np.isfinite(c)).sum())}
         for o in objectives:
-            row[o] = float(objective_values(c[None, :], parse_objective(o))[0])
+            ob = parse_objective(o)
+            if ob.kind == "quantile":  # an observed cost, so that all-inf gives inf, not NaN
+                row[o] = float(np.quantile(c, ob.level, method="higher"))
+            else:
+                row[o] = float(objective_values(c[None, :], ob)[0])
         row["unpassable"] = f in families.unpassable
         rows.append(row)
     return rows
