@@ -360,6 +360,14 @@ def packaged_sets() -> list[str]:
     return sorted(p.stem for p in SETS_DIR.glob("*.toml"))
 
 
+def _listed_sets() -> list[str]:
+    """The packaged sets as messages list them: nominal, offset, robust, then the rest."""
+    first = ("nominal", "offset", "robust")
+    return sorted(
+        packaged_sets(), key=lambda n: (n not in first, first.index(n) if n in first else 0, n)
+    )
+
+
 def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
     """A packaged set by name (nominal, offset, robust) or a TOML file, validated."""
     path = Path(scenario_set)
@@ -367,7 +375,7 @@ def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
         path = SETS_DIR / f"{scenario_set}.toml"
     if not path.is_file():
         raise LinterpError(
-            f"scenario_set must be one of {', '.join(packaged_sets())} or a TOML file; "
+            f"scenario_set must be one of {', '.join(_listed_sets())} or a TOML file; "
             f"got {str(scenario_set)!r}",
             param="scenario_set",
         )
