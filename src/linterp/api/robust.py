@@ -40,18 +40,12 @@ def robust_tune(
     progress=None,
     on_result: Callable | None = None,
 ) -> list:
-    """Robust tuning (docs/robust-tuning.md): n candidates per p (the budget of
-    ``method``; the same draws as :func:`~linterp.api.tune` for ``random``), each on the
-    first ``n_scenarios`` scenarios of ``scenario_set`` (``nominal``, ``offset``,
-    ``robust`` or a TOML file), ranked by ``objective`` (mean, max, quantile:q, cvar:a) of
-    the per-scenario ``cost`` (reach, whole, iae); ``antiwindup`` (LI: none, conditional,
-    clamp:b, backcalc), ``max_saturated_share`` and ``max_reversing_share`` (the largest
-    per-scenario share of V < 0) as for ``linterp robust``; ``window`` the named window
-    of the ``window`` cost (reach, whole, late:t1:t2; default the set's own).
-    Three tables per p in ``out`` (matrix, candidates, history; names:
-    :func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
-    per p is returned.
-    """
+    """Robust tuning (docs/robust-tuning.md): n candidates per p (``method``'s budget;
+    :func:`~linterp.api.tune`'s draws for ``random``) on the first ``n_scenarios`` of
+    ``scenario_set``, ranked by ``objective`` (mean, max, quantile:q, cvar:a) of the
+    per-scenario ``cost`` (reach, whole, iae, window: on ``window``, default the set's);
+    the other options as for ``linterp robust``. Three tables per p in ``out``
+    (:func:`~linterp.io.names.robust_stem`); one RobustRun per p is returned."""
     from .._files import ensure_writable_dir
     from ..tuning.robust_tune import run_robust
 
@@ -59,16 +53,15 @@ def robust_tune(
     cfg = config_of(config, sets, root_box(roots))
     sset, obj, options = _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios,
                                       backend)  # fmt: skip
-    win = tuning_window(window or sset.window)
     specs = _robust_specs(cfg, ps, sset, n_scenarios, n=n, seed=seed, v_law=v_law, jobs=jobs, backend=backend,
                           controller=pair_family(controller, complex_pair), chunk_size=chunk_size,
                           reach_distance=reach_distance, options=options)  # fmt: skip
-    out_dir = ensure_writable_dir(out)
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
                      reach_distance=reach_distance, options=options,
-                     max_saturated_share=max_saturated_share, chunk_size=chunk_size,
-                     max_reversing_share=max_reversing_share,
-                     window=win)  # fmt: skip
+                     window=tuning_window(window or sset.window), chunk_size=chunk_size,
+                     max_saturated_share=max_saturated_share,
+                     max_reversing_share=max_reversing_share)  # fmt: skip
+    out_dir = ensure_writable_dir(out)
     stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
     runs = []
     for spec, stem in zip(specs, stems, strict=True):

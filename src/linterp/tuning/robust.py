@@ -377,15 +377,12 @@ def evaluate(
     draw_columns: list | None = None,
     progress=None,
     scheduler: str | None = None,
-    window=None,
-    start_n=None,
+    window=None,  # a NamedWindow, for the cost_window column
+    start_n=None,  # the common window's start per scenario
 ) -> RobustResult:
-    """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``; chunked over
-    candidates (``chunk_size`` candidates per task); identical for any chunking, jobs and
-    backend (``dask`` with the ``scheduler`` tcp://HOST:PORT of a Dask cluster).
-    ``progress(k)``, if given, hears the candidates done so far as the chunks finish.
-    ``window`` (a :class:`~linterp.scenario.windows.NamedWindow`; ``start_n`` per
-    scenario for ``common``) gives the ``cost_window`` column."""
+    """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``, ``chunk_size``
+    candidates per task; identical for any chunking, jobs and backend (``dask``: with the
+    ``scheduler`` tcp://HOST:PORT); ``progress(k)`` hears the candidates done so far."""
     import time
 
     if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
@@ -403,9 +400,8 @@ def evaluate(
     scenarios = sset.draw(seed, n_scenarios, stream=stream)
     v_law = v_law or cfg.get("controller.v_law")
     chunk = chunk_size or max(1, 2048 // n_scenarios)
-    tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance,
-              window, start_n)
-             for a in range(0, n, chunk)]  # fmt: skip
+    tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {},
+              reach_distance, window, start_n) for a in range(0, n, chunk)]  # fmt: skip
     parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
     gains = [k for k in parts[0] if k not in METRIC_COLUMNS]

@@ -50,13 +50,19 @@ def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
     )
 
 
+def _beside(summary: dict, costs, table, sset, window) -> None:
+    """The summary's families, window and reversing shares (beside the cost)."""
+    summary["families"] = family_summary(costs, table["family"].to_numpy(), sset.families)
+    summary["window"] = window.label
+    summary["reversing_share_mean"] = float(table["reversing_share"].mean())
+    summary["reversing_share_max"] = float(table["reversing_share"].max())
+
+
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None):  # fmt: skip
-    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
-
-    With ``out``, that directory is created and proved writable after the inputs are
-    read and checked and before any simulation (bad input creates nothing).
-    """
+    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios. With
+    ``out``, that directory is created and proved writable after the inputs are read and
+    checked and before any simulation (bad input creates nothing)."""
     import pandas as pd
 
     gains = Path(gains)
@@ -102,14 +108,13 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         table[k] = res.matrix(k)[0]
     table["status"] = np.where(table["diverged_at"] >= 0, "diverged", "ok")
     gains_txt = {g: float(res.matrix(g)[0, 0]) for g in res.gain_columns}
-    summary["families"] = family_summary(c, table["family"].to_numpy(), sset.families)
+    _beside(summary, c, table, sset, window)
     summary.update(
         label=label or f"{gains.stem}", gains_file=str(gains), row=how, controller=controller, p=p,
         gains=gains_txt, scenario_set=sset.name, seed=seed, stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
-        window=window.label, reversing_share_mean=float(table["reversing_share"].mean()),
-        reversing_share_max=float(table["reversing_share"].max()),
+
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     return summary, table
