@@ -22,6 +22,8 @@ def robust_tune(
     reach_distance: float = 0.05,
     antiwindup: str | None = None,
     max_saturated_share: float | None = None,
+    max_reversing_share: float | None = None,
+    window: str | None = None,
     method: str = "random",
     roots: str | None = None,
     complex_pair: bool = False,
@@ -39,14 +41,13 @@ def robust_tune(
     on_result: Callable | None = None,
     on_start: Callable | None = None,
 ) -> list:
-    """Robust tuning (docs/robust-tuning.md): n candidates per p (the budget of
-    ``method``; the same draws as :func:`~linterp.api.tune` for ``random``), each on the
-    first ``n_scenarios`` scenarios of ``scenario_set`` (``nominal``, ``offset``,
-    ``robust`` or a TOML file), ranked by ``objective`` (mean, max, quantile:q, cvar:a) of
-    the per-scenario ``cost`` (reach, whole, iae); ``antiwindup`` and
-    ``max_saturated_share`` as for ``linterp robust``. Three tables per p in ``out``
-    (:func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
-    per p is returned; ``on_start(spec)`` hears each p's run before it starts."""
+    """Robust tuning (docs/robust-tuning.md): n candidates per p (``method``'s budget;
+    :func:`~linterp.api.tune`'s draws for ``random``) on the first ``n_scenarios`` of
+    ``scenario_set``, ranked by ``objective`` (mean, max, quantile:q, cvar:a) of the
+    per-scenario ``cost`` (reach, whole, iae, window: on ``window``, default the set's);
+    the other options as for ``linterp robust``. Three tables per p in ``out``
+    (:func:`~linterp.io.names.robust_stem`); one RobustRun per p is returned;
+    ``on_start(spec)`` hears each p's run before it starts."""
     from .._files import ensure_writable_dir
     from ..tuning.robust_tune import run_robust
 
@@ -57,10 +58,12 @@ def robust_tune(
     specs = _robust_specs(cfg, ps, sset, n_scenarios, n=n, seed=seed, v_law=v_law, jobs=jobs, backend=backend,
                           controller=pair_family(controller, complex_pair), chunk_size=chunk_size,
                           reach_distance=reach_distance, options=options)  # fmt: skip
-    out_dir = ensure_writable_dir(out)
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
                      reach_distance=reach_distance, options=options,
-                     max_saturated_share=max_saturated_share, chunk_size=chunk_size)  # fmt: skip
+                     window=tuning_window(window or sset.window), chunk_size=chunk_size,
+                     max_saturated_share=max_saturated_share,
+                     max_reversing_share=max_reversing_share)  # fmt: skip
+    out_dir = ensure_writable_dir(out)
     stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
     runs = []
     for spec, stem in zip(specs, stems, strict=True):
@@ -71,6 +74,22 @@ def robust_tune(
         if on_result is not None:
             on_result(runs[-1])
     return runs
+
+
+def tuning_window(text: str):
+    """The named window of a tuning run: reach, whole or late:t1:t2 (common needs a
+    comparison of controllers, so it is for evaluation only)."""
+    from ..errors import LinterpError
+    from ..scenario.windows import parse_window
+
+    w = parse_window(text)
+    if w.kind == "common":
+        raise LinterpError(
+            "window must be reach, whole or late:t1:t2 for tuning; common needs a comparison "
+            "of controllers (linterp.api.evaluation)",
+            param="window",
+        )
+    return w
 
 
 def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Path]:

@@ -54,6 +54,27 @@ def robust_header(spec, scenario_set: str, n_scenarios: int, cost: str, objectiv
     )
 
 
+def _family_lines(agg, meta) -> list[str]:
+    """The best candidate's objective per family, when the set stratifies (unpassable
+    families marked: they never enter the objective)."""
+    import numpy as np
+
+    cols = [c for c in agg.columns if str(c).startswith("family:")]
+    obj = agg["objective"].to_numpy()
+    if not cols or not np.isfinite(obj).any():
+        return []
+    b = int(np.argmin(obj))
+    unpass = set((meta.get("families") or {}).get("unpassable", []))
+    out = [
+        f"  families    {meta['families']['aggregate']} of the per-family values (best, sim {b}):"
+    ]
+    for c in cols:
+        name = c.split(":", 1)[1]
+        mark = "  (unpassable)" if name in unpass else ""
+        out.append(f"    {name:<28} {agg[c].iloc[b]:.6g}{mark}")
+    return out
+
+
 def robust_summary(run) -> str:
     """The lines printed for a finished p of robust tuning."""
     import numpy as np
@@ -70,6 +91,7 @@ def robust_summary(run) -> str:
         lines.append(
             f"  best {name:<10} {col.iloc[b]:.6g}  (sim {b}; {_fmt_gains(row, res.gain_columns)})"
         )
+    lines += _family_lines(agg, meta)
     mem = meta["peak_memory_mb"]
     lines.append(wall_time_line(res.wall_time))
     lines.append(f"  peak memory {mem['self']:.0f} MB (workers {mem['children']:.0f} MB)")
@@ -91,13 +113,25 @@ _N = Annotated[
 ]
 _NScenarios = Annotated[int, typer.Option(min=1, help="Scenarios S per candidate.")]
 _Objective = Annotated[str, typer.Option(help="mean, max, quantile:q or cvar:a.")]
-_Cost = Annotated[str, typer.Option(help="Per-scenario cost: reach, whole or iae.")]
+_Cost = Annotated[
+    str, typer.Option(help="Per-scenario cost: reach, whole, iae or window (--window).")
+]
 _Reach = Annotated[float, typer.Option(help="Reach distance of the 'reach' cost, m.")]
 _Antiwindup = Annotated[
     str | None,
     typer.Option(help="LI anti-windup: none, conditional[:gate], clamp:b, backcalc[:K_aw]."),
 ]
 _MaxSat = Annotated[float | None, typer.Option(help="Bound on the mean saturated share.")]
+_MaxRev = Annotated[
+    float | None,
+    typer.Option(min=0.0, max=1.0, help="Bound on each scenario's share of samples with V < 0."),
+]
+_Window = Annotated[
+    str | None,
+    typer.Option(
+        help="Named window of --cost window: reach, whole or late:t1:t2 (default: the set's)."
+    ),
+]
 _Method = Annotated[
     Method,
     typer.Option(help="Search method: the paper's random draws, sobol, cmaes or tpe."),
@@ -115,6 +149,8 @@ def robust(
     reach_distance: _Reach = 0.05,
     antiwindup: _Antiwindup = None,
     max_saturated_share: _MaxSat = None,
+    max_reversing_share: _MaxRev = None,
+    window: _Window = None,
     method: _Method = Method.random,
     roots: RootsOpt = None,
     complex_pair: PairOpt = False,
@@ -137,6 +173,7 @@ def robust(
         robust_tune(p=p, scenario_set=scenario_set, n=n, n_scenarios=n_scenarios,
                     objective=objective, cost=cost, reach_distance=reach_distance,
                     antiwindup=antiwindup, max_saturated_share=max_saturated_share,
+                    max_reversing_share=max_reversing_share, window=window,
                     method=method.value, roots=value(roots), complex_pair=complex_pair,
                     seed=seed, config=config, sets=sets or (), out=out, v_law=value(v_law),
                     controller=value(controller), jobs=jobs, chunk_size=chunk_size,
@@ -155,8 +192,23 @@ def _validate_text(s: dict, path: Path) -> str:
         f"95th percentile {s['p95']:.4g}   max {s['max']:.4g}\n"
         f"  P(cost > {s['threshold']:g}): {s['exceedances']}/{s['n_scenarios']} = {s['exceedance_rate']:.4g}, "
         f"upper bound {s['exceedance_upper_bound']:.4g} at confidence {s['confidence']:g} (Clopper-Pearson)\n"
+        f"{_validate_families(s)}"
         f"  wrote {path} and .parquet"
     )  # fmt: skip
+
+
+def _validate_families(s: dict) -> str:
+    """One line per family: n, median, CVaR_0.9, never finite (unpassable marked)."""
+    rows = s.get("families") or []
+    if len(rows) < 2:
+        return ""
+    out = ["  per family (median / cvar:0.9 / never finite):"]
+    for r in rows:
+        mark = "  (unpassable)" if r["unpassable"] else ""
+        out.append(
+            f"    {r['family']:<28} n={r['n']:<4} {r['quantile:0.5']:.4g} / {r['cvar:0.9']:.4g} / {r['infinite']}{mark}"
+        )
+    return "\n".join(out) + "\n"
 
 
 def validate(

@@ -41,6 +41,7 @@ __all__ = [
     "Range",
     "ScenarioSet",
     "DrawnScenario",
+    "Families",
     "load_scenario_set",
     "packaged_sets",
     "experiment_points",
@@ -142,6 +143,7 @@ class TrajectoryKind:
     params: dict  # name -> Range
     paths: tuple = ()  # csv files
     label: str = ""
+    family: str = ""  # the entry's family when the set groups by label
 
 
 @dataclass(frozen=True)
@@ -160,6 +162,39 @@ class DrawnScenario:
     deltas: np.ndarray  # (n_steps, 2) actuator disturbance δ_V, δ_W (zeros when off)
     offset: float
     at_rest: bool
+    family: str = ""  # the stratum this scenario belongs to (:meth:`ScenarioSet.family_of`)
+    gain: np.ndarray | None = None  # (2,) actuator gain error (δ_V, δ_W) held for the run
+    E: np.ndarray | None = None  # (n_steps, 3) additive E_n of eq. (18), or None
+    noise: np.ndarray | None = None  # (n_steps + 1, 3) pose measurement noise, or None
+    delay: int = 0  # control delay, samples
+
+    @property
+    def actuated(self) -> bool:
+        """Whether the commands are scaled: a Sec. 5.2 disturbance or a held gain error."""
+        return self.disturbance_bound > 0 or (self.gain is not None and bool(np.any(self.gain)))
+
+
+@dataclass(frozen=True)
+class Families:
+    """How a set's scenarios group into families (strata) and how the groups combine.
+
+    ``by`` is ``kind-start`` (trajectory kind × at rest or moving, e.g. ``circle/rest``)
+    or ``label`` (each ``[[trajectory]]`` entry's ``family``, default its kind).
+    ``aggregate`` is ``max`` (the worst family) or ``mean`` (weighted by ``weights``,
+    default 1 each). ``unpassable`` names families no causal controller can pass: they
+    are reported but never enter a stratified objective or its feasibility test, except
+    that a divergence there still makes a candidate infeasible. ``stratify``: the
+    set's robust objective is the stratified one.
+    """
+
+    by: str = "kind-start"
+    aggregate: str = "max"
+    weights: tuple = ()  # ((family, weight), ...)
+    unpassable: tuple = ()
+    stratify: bool = False
+
+    def weight(self, name: str) -> float:
+        return dict(self.weights).get(name, 1.0)
 
 
 @dataclass(frozen=True)
@@ -183,6 +218,16 @@ class ScenarioSet:
     disturbance_bound: Range
     source: str = ""
     speeds: tuple | None = None  # (V, W) of a moving start; None: the reference's at t = 0
+    families: Families = Families()
+    mismatch: dict | None = None  # name -> Range of the [mismatch] section, or None
+    window: str = "reach"  # the named cost window the set asks its question in
+    members: tuple = ()  # ((ScenarioSet, weight), ...) of a composed set, else empty
+
+    def family_of(self, traj: TrajectoryKind, at_rest: bool) -> str:
+        """The family of a scenario drawn from entry ``traj`` (see :class:`Families`)."""
+        if self.families.by == "label":
+            return traj.family or traj.kind
+        return f"{traj.kind}/{'rest' if at_rest else 'moving'}"
 
     @property
     def duration(self) -> float:
@@ -197,6 +242,8 @@ class ScenarioSet:
 
     def draw_one(self, seed: int, i: int, stream: int = TUNING_STREAM) -> DrawnScenario:
         """Scenario i: a fixed layout of uniform numbers from SeedSequence(seed, (1000, stream, i))."""
+        if self.members:
+            return self._draw_member(seed, i, stream)
         rng = np.random.default_rng(
             np.random.SeedSequence(seed, spawn_key=(SCENARIO_KEY, stream, i))
         )
@@ -232,9 +279,29 @@ class ScenarioSet:
             params = {
                 "path": str(traj.paths[min(int(u_path * len(traj.paths)), len(traj.paths) - 1)])
             }
-        return DrawnScenario(
-            i, traj.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest
+        sc = DrawnScenario(
+            i, traj.kind, params, ref, pose, speeds, name, theta, bound, deltas, d, rest,
+            self.family_of(traj, rest),
+        )  # fmt: skip
+        if self.mismatch is None:
+            return sc
+        from .mismatch import draw_mismatch
+
+        return draw_mismatch(self, sc, seed, stream)
+
+    def _draw_member(self, seed: int, i: int, stream: int) -> DrawnScenario:
+        """Scenario i of a composed set: a member drawn by weight from
+        SeedSequence(seed, (1000, stream, i, 4)), then that member's own scenario i; its
+        family is ``member:family``."""
+        import dataclasses
+
+        rng = np.random.default_rng(
+            np.random.SeedSequence(seed, spawn_key=(SCENARIO_KEY, stream, i, 4))
         )
+        w = np.array([m[1] for m in self.members])
+        member = self.members[_pick(rng.random(), w / w.sum())][0]
+        sc = member.draw_one(seed, i, stream)
+        return dataclasses.replace(sc, family=f"{member.name}:{sc.family}")
 
     def _reference(self, traj: TrajectoryKind, params: dict, u_path: float) -> Reference:
         """The entry's reference over exactly n_steps + 1 samples at Ts."""
@@ -269,13 +336,21 @@ def _check_int(name: str, v, low: int) -> int:
     return int(v)
 
 
-_TOP = {"set", "trajectory", "initial", "plant", "disturbance"}
+_TOP = {"set", "trajectory", "initial", "plant", "disturbance", "families", "mismatch"}
 _KEYS = {
-    "set": {"name", "description", "Ts", "duration", "divergence_distance"},
+    "set": {
+        "name", "description", "Ts", "duration", "divergence_distance", "window", "compose",
+        "weights",
+    },
     "initial": {"offset", "bearing", "heading_error", "at_rest", "speeds"},
     "plant": {"parameters", "spread", "saturate"},
     "disturbance": {"probability", "bound"},
-}
+    "families": {"by", "aggregate", "weights", "unpassable", "stratify"},
+    "mismatch": {
+        "probability", "gain_V", "gain_W", "theta_bias", "wheel_radius", "track",
+        "E_constant", "E_ramp", "noise_x", "noise_y", "noise_theta", "delay",
+    },
+}  # fmt: skip
 # physical bounds of the drawn trajectory parameters (all > 0)
 _PARAM_LOW = 1e-9
 
@@ -285,6 +360,14 @@ def packaged_sets() -> list[str]:
     return sorted(p.stem for p in SETS_DIR.glob("*.toml"))
 
 
+def _listed_sets() -> list[str]:
+    """The packaged sets as messages list them: nominal, offset, robust, then the rest."""
+    first = ("nominal", "offset", "robust")
+    return sorted(
+        packaged_sets(), key=lambda n: (n not in first, first.index(n) if n in first else 0, n)
+    )
+
+
 def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
     """A packaged set by name (nominal, offset, robust) or a TOML file, validated."""
     path = Path(scenario_set)
@@ -292,7 +375,7 @@ def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
         path = SETS_DIR / f"{scenario_set}.toml"
     if not path.is_file():
         raise LinterpError(
-            f"scenario_set must be one of {', '.join(packaged_sets())} or a TOML file; "
+            f"scenario_set must be one of {', '.join(_listed_sets())} or a TOML file; "
             f"got {str(scenario_set)!r}",
             param="scenario_set",
         )
@@ -338,6 +421,8 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
     name = s.get("name")
     if not isinstance(name, str) or not name:
         raise LinterpError("scenario set key 'set.name' must be a non-empty string")
+    if "compose" in s:
+        return _composed(data, s, base, source)
     Ts = _number("set.Ts", s.get("Ts", 0.1), 0.0, 10.0, low_open=True)
     duration = _number("set.duration", s.get("duration", 60.0), Ts, 1e5)
     entries = data.get("trajectory")
@@ -381,7 +466,97 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
         disturbance_bound=Range.parse("disturbance.bound", di.get("bound", 0.2), 0.0, 0.99),
         source=source,
         speeds=_speeds(ini.get("speeds")),
+        families=_families(_section(data, "families")),
+        mismatch=_mismatch(data),
+        window=_window(s.get("window", "reach")),
     )
+
+
+def _composed(data: dict, s: dict, base: Path, source: str) -> ScenarioSet:
+    """A set composed of other sets (``set.compose``: names or files, ``set.weights``):
+    each member keeps its trajectories, start, plant, disturbance and mismatch; they must
+    share Ts and the duration. The composed set's families are ``member:family``; a
+    member's unpassable families stay unpassable."""
+    import dataclasses
+
+    names = s["compose"]
+    if not isinstance(names, list) or not names or not all(isinstance(x, str) for x in names):
+        raise LinterpError("scenario set key 'set.compose' must be a non-empty list of set names")
+    extra = sorted(set(data) - {"set", "families"})
+    if extra:
+        raise LinterpError(
+            f"a composed scenario set has only [set] and [families]; got [{extra[0]}]"
+        )
+    weights = s.get("weights", [1.0] * len(names))
+    if not isinstance(weights, list) or len(weights) != len(names):
+        raise LinterpError("scenario set key 'set.weights' must give one weight per composed set")
+    ws = [_number(f"set.weights[{j}]", w, 0.0, 1e6, low_open=True) for j, w in enumerate(weights)]
+    members = [load_scenario_set(n if not n.endswith(".toml") else base / n) for n in names]
+    first = members[0]
+    for m in members[1:]:
+        if (
+            abs(m.Ts - first.Ts) > 1e-12
+            or m.n_steps != first.n_steps
+            or m.saturate != first.saturate
+        ):
+            raise LinterpError(
+                f"composed set '{m.name}' has Ts={m.Ts}, {m.n_steps} steps; '{first.name}' has "
+                f"Ts={first.Ts}, {first.n_steps}: they must be equal (and both saturate or not)"
+            )
+    fam = _families(_section(data, "families"))
+    unpass = tuple(f"{m.name}:{u}" for m in members for u in m.families.unpassable)
+    fam = dataclasses.replace(fam, by="label", unpassable=tuple(fam.unpassable) + unpass)
+    return dataclasses.replace(
+        first, name=s["name"], description=str(s.get("description", "")), source=source,
+        families=fam, window=_window(s.get("window", "reach")), mismatch=None,
+        members=tuple(zip(members, ws, strict=True)),
+    )  # fmt: skip
+
+
+def _window(text) -> str:
+    """The set's named window (linterp.scenario.windows), checked, as its label."""
+    from .windows import parse_window
+
+    if not isinstance(text, str):
+        raise LinterpError(f"scenario set key 'set.window' must be a string; got {text!r}")
+    try:
+        return parse_window(text).label
+    except LinterpError as exc:
+        raise LinterpError(f"scenario set key 'set.window': {exc}") from None
+
+
+def _mismatch(data: dict) -> dict | None:
+    """The ``[mismatch]`` section as name -> Range (scenario.mismatch), or None."""
+    if "mismatch" not in data:
+        return None
+    from .mismatch import parse_mismatch
+
+    return parse_mismatch(_section(data, "mismatch"))
+
+
+def _families(sec: dict) -> Families:
+    """The ``[families]`` section (every key optional)."""
+    by = sec.get("by", "kind-start")
+    if by not in ("kind-start", "label"):
+        raise LinterpError(
+            f"scenario set key 'families.by' must be kind-start or label; got {by!r}"
+        )
+    agg = sec.get("aggregate", "max")
+    if agg not in ("max", "mean"):
+        raise LinterpError(
+            f"scenario set key 'families.aggregate' must be max or mean; got {agg!r}"
+        )
+    w = sec.get("weights", {})
+    if not isinstance(w, dict):
+        raise LinterpError("scenario set key 'families.weights' must be a table {family = weight}")
+    weights = tuple((str(k), _number(f"families.weights.{k}", v, 0.0, 1e6)) for k, v in w.items())
+    un = sec.get("unpassable", [])
+    if not isinstance(un, list) or not all(isinstance(x, str) for x in un):
+        raise LinterpError("scenario set key 'families.unpassable' must be a list of family names")
+    st = sec.get("stratify", False)
+    if not isinstance(st, bool):
+        raise LinterpError(f"scenario set key 'families.stratify' must be true/false; got {st!r}")
+    return Families(by, agg, weights, tuple(un), st)
 
 
 def _speeds(v) -> tuple | None:
@@ -400,7 +575,7 @@ def _trajectory_kind(f: dict, j: int, base: Path) -> TrajectoryKind:
         raise LinterpError(
             f"scenario set key '{where}.kind' must be one of {', '.join(TRAJECTORY_KINDS)}; got {kind!r}"
         )
-    allowed = {"kind", "weight", "label", *TRAJECTORY_KINDS[kind]} | (
+    allowed = {"kind", "weight", "label", "family", *TRAJECTORY_KINDS[kind]} | (
         {"paths"} if kind == "csv" else set()
     )
     unknown = sorted(set(f) - allowed)
@@ -421,7 +596,10 @@ def _trajectory_kind(f: dict, j: int, base: Path) -> TrajectoryKind:
                 f"scenario set key '{where}.paths' must be a non-empty list of CSV file names"
             )
         paths = tuple((base / p) if not Path(p).is_absolute() else Path(p) for p in raw)
-    return TrajectoryKind(kind, weight, ranges, paths, str(f.get("label", "")))
+    fam = f.get("family", "")
+    if not isinstance(fam, str):
+        raise LinterpError(f"scenario set key '{where}.family' must be a string; got {fam!r}")
+    return TrajectoryKind(kind, weight, ranges, paths, str(f.get("label", "")), fam)
 
 
 # ----------------------------------------------------------------------------- held out

@@ -19,9 +19,11 @@ from ..io.names import check_label
 from ..io.results import family_of, read_tune
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
+from ..scenario.windows import parse_window
 from .objectives import cost_column
 from .robust import METRIC_COLUMNS, check_run, check_scenario_memory, evaluate
 from .statistics import validation_summary
+from .strata import family_summary
 
 __all__ = ["validate_gains"]
 
@@ -55,13 +57,19 @@ def _status(table) -> np.ndarray:
     return np.where(table["diverged_at"] >= 0, "diverged", never)
 
 
+def _beside(summary: dict, costs, table, sset, window) -> None:
+    """The summary's families, window and reversing shares (beside the cost)."""
+    summary["families"] = family_summary(costs, table["family"].to_numpy(), sset.families)
+    summary["window"] = window.label
+    summary["reversing_share_mean"] = float(table["reversing_share"].mean())
+    summary["reversing_share_max"] = float(table["reversing_share"].max())
+
+
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None):  # fmt: skip
-    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
-
-    With ``out``, that directory is created and proved writable after the inputs are
-    read and checked and before any simulation (bad input creates nothing).
-    """
+    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios. With
+    ``out``, that directory is created and proved writable after the inputs are read and
+    checked and before any simulation (bad input creates nothing)."""
     import pandas as pd
 
     gains = Path(gains)
@@ -86,16 +94,19 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     check_scenario_memory(sset, 1, n_scenarios)
     if out is not None:
         ensure_writable_dir(out)
+    window = parse_window(meta.get("window") or sset.window)
     res = evaluate(
         sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
         v_law=meta.get("v_law"), options=options, draw_columns=cols,
+        window=None if window.kind == "common" else window,
     )  # fmt: skip
     c = res.matrix(cost_column(cost))[0]
     summary = validation_summary(c, res.matrix("diverged_at")[0] >= 0, threshold, confidence)
     scen = sset.draw(seed, n_scenarios, stream=VALIDATION_STREAM)
     table = pd.DataFrame({"scenario": np.arange(n_scenarios)})
     table["kind"] = [s.kind for s in scen]
+    table["family"] = [s.family for s in scen]
     table["offset"] = [s.offset for s in scen]
     table["at_rest"] = [s.at_rest for s in scen]
     table["parameters"] = [s.parameters for s in scen]
@@ -104,12 +115,14 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         table[k] = res.matrix(k)[0]
     table["status"] = _status(table)
     gains_txt = {g: float(res.matrix(g)[0, 0]) for g in res.gain_columns}
+    _beside(summary, c, table, sset, window)
     summary.update(
         label=label or f"{gains.stem}", gains_file=str(gains), row=how, controller=controller, p=p,
         sim=int(df["sim"].iloc[row]), gains=gains_txt, scenario_set=sset.name, seed=seed,
         stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
+
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     return summary, table
