@@ -85,6 +85,7 @@ _BAD_WARNINGS = tuple(
         mujoco.mjtWarning.mjWARN_BADQVEL,
     )
 )
+_EXTRA_DEFAULTS = {"stepping": "rollout", "cone": "elliptic", "nthread": 1}
 _WHEELS = ("front_left", "rear_left", "front_right", "rear_right")
 _LEFT = np.array([True, True, False, False])
 
@@ -142,6 +143,9 @@ class MujocoPioneer:
         w_max: float = 1.745,
         accel: float = 0.3,
         rot_accel: float = 1.745,
+        stepping: str = "rollout",
+        cone: str = "elliptic",
+        nthread: int = 1,
     ):
         self.friction = _positive("friction", friction)
         self.mass = _positive("mass", mass)
@@ -159,8 +163,26 @@ class MujocoPioneer:
         self.w_max = _positive("w_max", w_max)
         self.accel = _positive("accel", accel)
         self.rot_accel = _positive("rot_accel", rot_accel)
+        if stepping not in ("rollout", "loop"):
+            raise LinterpError(f"plant.stepping must be 'rollout' or 'loop'; got {stepping!r}")
+        if cone not in ("elliptic", "pyramidal"):
+            raise LinterpError(f"plant.cone must be 'elliptic' or 'pyramidal'; got {cone!r}")
+        if stepping == "loop" and cone != "elliptic":
+            raise LinterpError("plant.cone = 'pyramidal' needs plant.stepping = 'rollout'")
+        self.stepping, self.cone = stepping, cone
+        self.nthread = nthread
+        self._batched = self._make_batch() if stepping == "rollout" else None
         self._model = None
         self._pool: list = []
+
+    def _make_batch(self):
+        from .mujoco_rollout import MujocoBatch
+
+        p = self.params()
+        shared = {k: p[k] for k in ("kv", "ki", "torque_limit", "armature", "timestep")}
+        limits = {k: p[k] for k in ("effective_track", "v_max", "w_max", "accel", "rot_accel")}
+        return MujocoBatch(self.friction, self.mass, WHEEL_RADIUS, GEOMETRIC_TRACK, **shared,
+                           **limits, cone=self.cone, nthread=self.nthread)  # fmt: skip
 
     # --- construction of the MuJoCo objects (lazy: workers build them on first use) ---
 
@@ -169,7 +191,10 @@ class MujocoPioneer:
             "friction mass kv ki torque_limit armature timestep effective_track "
             "v_max w_max accel rot_accel"
         ).split()
-        return {k: getattr(self, k) for k in keys}
+        out = {k: getattr(self, k) for k in keys}
+        # left out at their defaults: a default plant's parameters keep their former keys
+        extra = {"stepping": self.stepping, "cone": self.cone, "nthread": self.nthread}
+        return out | {k: v for k, v in extra.items() if v != _EXTRA_DEFAULTS[k]}
 
     def __repr__(self) -> str:
         inner = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
@@ -225,6 +250,8 @@ class MujocoPioneer:
 
     @property
     def n_state(self) -> int:
+        if self._batched is not None:
+            return self._batched.n_state
         return _N_HEAD + mujoco.mj_stateSize(self.model, _STATE_SPEC)
 
     def _data(self, batch: int):
@@ -248,6 +275,8 @@ class MujocoPioneer:
     # --- the plant interface ---
 
     def initial_state(self, pose, speeds=None):
+        if self._batched is not None:
+            return self._batched.initial_state(pose, speeds)
         pose = np.asarray(pose, dtype=float)
         if pose.ndim != 2 or pose.shape[0] != 3:
             raise LinterpError(f"pose must have shape (3, batch); got {pose.shape}")
@@ -278,6 +307,8 @@ class MujocoPioneer:
         return out
 
     def step(self, state, V, W, n, Ts):
+        if self._batched is not None:
+            return self._batched.step(state, V, W, n, Ts)
         m = self.model
         h = self.timestep
         nsub = int(round(Ts / h))
