@@ -131,19 +131,57 @@ def validate(
     confidence: float = 0.95,
     label: str | None = None,
     out: str | Path = "results/robust",
+    plant: str = "pioneer",
+    plant_options: dict | None = None,
 ) -> tuple[dict, Path]:
     """Held-out validation of one row of a tuning table (``sim``, default the best) on
     ``n_scenarios`` fresh scenarios of the set's validation stream (never used in
     tuning): the cost distribution, the divergences and a Clopper–Pearson bound on
     P(cost > threshold). Writes ``validate_{label}.parquet`` and ``.json`` in ``out``;
-    returns the summary and the JSON's path."""
+    returns the summary and the JSON's path. ``plant = "mujoco"`` validates on the MuJoCo
+    P3-AT (``plant_options``: its parameters, e.g. ``timestep``, ``nthread``) with the
+    set's plant spread mapped onto it (:mod:`linterp.tuning.mujoco_eval`)."""
     from ..io.results import write_validation
     from ..tuning.validation import validate_gains
 
     _check_validate(sim, best, seed, cost, confidence, threshold)
+    mujoco = _mujoco_options(plant, plant_options)
     summary, table = validate_gains(gains, sim, scenario_set, n_scenarios, seed, cost,
-                                    reach_distance, threshold, confidence, label, out)  # fmt: skip
+                                    reach_distance, threshold, confidence, label, out,
+                                    mujoco=mujoco)  # fmt: skip
     return summary, write_validation(summary, table, out)
+
+
+_MUJOCO_OPTIONS = ("kv", "ki", "torque_limit", "armature", "timestep", "cone", "effective_track",
+                   "v_max", "w_max", "accel", "rot_accel", "nthread")  # fmt: skip
+
+
+def _mujoco_options(plant: str, options: dict | None) -> dict | None:
+    """The MuJoCo plant's options for validation (None: the set's Pioneer), checked by
+    building the plant once, before any work or file."""
+    from ..errors import LinterpError
+
+    if plant not in ("pioneer", "mujoco"):
+        raise LinterpError(f"plant must be 'pioneer' or 'mujoco'; got {plant!r}", param="plant")
+    options = dict(options or {})
+    if plant == "pioneer":
+        if options:
+            raise LinterpError("plant options apply to --plant mujoco only", param="plant-option")
+        return None
+    bad = sorted(set(options) - set(_MUJOCO_OPTIONS))
+    if bad:
+        raise LinterpError(
+            f"plant option {bad[0]!r} is not one of {', '.join(_MUJOCO_OPTIONS)}",
+            param="plant-option",
+        )
+    try:
+        from ..plants.mujoco_rollout import MujocoBatch
+    except ImportError:
+        raise LinterpError(
+            "plant 'mujoco' needs the optional extra: pip install 'linterp[mujoco]'"
+        ) from None
+    MujocoBatch(**options)
+    return options
 
 
 def _check_validate(sim, best, seed, cost, confidence, threshold) -> None:

@@ -139,11 +139,32 @@ def robust(
                     on_result=lambda r: typer.echo(robust_summary(r)))  # fmt: skip
 
 
+def _plant_options(items: list[str] | None) -> dict:
+    """KEY=VALUE pairs: numbers, except the cone's name; nthread an integer."""
+    from ..errors import LinterpError
+
+    out: dict = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise LinterpError(
+                f"--plant-option must be KEY=VALUE; got {item!r}", param="plant-option"
+            )
+        try:
+            out[key] = text if key == "cone" else int(text) if key == "nthread" else float(text)
+        except ValueError:
+            raise LinterpError(
+                f"--plant-option {key} must be a number; got {text!r}", param="plant-option"
+            ) from None
+    return out
+
+
 def _validate_text(s: dict, path: Path) -> str:
     return (
         f"validate {s['label']} ({s['controller']} p={s['p']}, {s['row']}; "
         f"{', '.join(f'{k}={v:.5g}' for k, v in s['gains'].items())})\n"
-        f"  {s['n_scenarios']} fresh scenarios of '{s['scenario_set']}' (seed {s['seed']}, validation stream), cost {s['cost']}\n"
+        f"  {s['n_scenarios']} fresh scenarios of '{s['scenario_set']}' (seed {s['seed']}, validation stream), cost {s['cost']}"
+        f"{', plant mujoco' if s.get('plant') == 'mujoco' else ''}\n"
         f"  diverged {s['diverged']}   infinite cost {s['infinite_cost']}   median {s['median']:.4g}   "
         f"95th percentile {s['p95']:.4g}   max {s['max']:.4g}\n"
         f"  P(cost > {s['threshold']:g}): {s['exceedances']}/{s['n_scenarios']} = {s['exceedance_rate']:.4g}, "
@@ -182,6 +203,14 @@ def validate(
     out: Annotated[Path, typer.Option(help="Directory for validate_{label}.parquet/.json.")] = Path(
         "results/robust"
     ),
+    plant: Annotated[
+        str,
+        typer.Option(help="Validation plant: pioneer (the set's) or mujoco (docs/mujoco.md)."),
+    ] = "pioneer",
+    plant_option: Annotated[
+        list[str] | None,
+        typer.Option(help="A MuJoCo plant parameter KEY=VALUE, e.g. timestep=0.005 (repeatable)."),
+    ] = None,
 ):
     """Held-out validation of tuned gains on fresh scenarios of a scenario set."""
     from ..api import validate as run
@@ -189,5 +218,6 @@ def validate(
     summary, path = run(gains=gains, scenario_set=scenario_set, sim=sim, best=best,
                         n_scenarios=n_scenarios, seed=seed, cost=cost,
                         reach_distance=reach_distance, threshold=threshold,
-                        confidence=confidence, label=label, out=out)  # fmt: skip
+                        confidence=confidence, label=label, out=out, plant=plant,
+                        plant_options=_plant_options(plant_option))  # fmt: skip
     typer.echo(_validate_text(summary, path))

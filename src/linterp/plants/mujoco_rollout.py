@@ -151,6 +151,13 @@ class MujocoBatch:
         }
         if cone not in ("elliptic", "pyramidal"):
             raise LinterpError(f"plant.cone must be 'elliptic' or 'pyramidal'; got {cone!r}")
+        for k, v in dict(kv=kv, ki=ki, torque_limit=torque_limit, timestep=timestep,
+                         effective_track=effective_track, v_max=v_max, w_max=w_max,
+                         accel=accel, rot_accel=rot_accel).items():  # fmt: skip
+            if _positive_array(k, v).size != 1:
+                raise LinterpError(f"plant.{k} must be one number; got {v!r}")
+        if not (float(timestep) <= 0.01 and float(armature) >= 0):
+            raise LinterpError("plant.timestep must be in (0, 0.01] s and plant.armature >= 0")
         self.shared = dict(kv=float(kv), ki=float(ki), torque_limit=float(torque_limit),
                            armature=float(armature), timestep=float(timestep), cone=cone)  # fmt: skip
         self.effective_track, self.v_max, self.w_max = float(effective_track), v_max, w_max

@@ -314,6 +314,21 @@ _BASE["plant"].update(
         "v_max": _mujoco("forward speed command limit in m/s (mujoco)"),
         "accel": _mujoco("firmware acceleration ramp in m/s² (mujoco)"),
         "rot_accel": _mujoco("firmware angular acceleration ramp in rad/s² (mujoco)"),
+        "stepping": Field(
+            "str",
+            None,
+            "MuJoCo stepping: one rollout call per sample, or the per-run loop (mujoco)",
+            choices=("rollout", "loop"),
+            kinds=_MJ,
+        ),  # fmt: skip
+        "cone": Field(
+            "str",
+            None,
+            "MuJoCo friction cone; pyramidal needs stepping = rollout (mujoco)",
+            choices=("elliptic", "pyramidal"),
+            kinds=_MJ,
+        ),  # fmt: skip
+        "nthread": Field("int", None, "threads of the rollout stepping (mujoco)", 1, kinds=_MJ),
     }
 )
 

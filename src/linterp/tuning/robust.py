@@ -187,12 +187,19 @@ def _check_options(controller, options: dict | None) -> None:
         )
 
 
-def _block_task(sset, scenarios, controller, p, draws, config_dict, v_law, options, reach):
-    """One chunk of candidates on every scenario (module level: any joblib backend)."""
+def _block_task(sset, scenarios, controller, p, draws, config_dict, v_law, options, reach,
+                mujoco=None):  # fmt: skip
+    """One chunk of candidates on every scenario (module level: any joblib backend);
+    ``mujoco``: the MuJoCo plant's options, to run on it instead of the Pioneer."""
     cfg = config_from_dict(config_dict)
     S = len(scenarios)
     ctrl = build_candidates(controller, p, np.repeat(draws, S, axis=0), cfg, v_law, options)
-    out = run_block(sset, scenarios, ctrl, reach)
+    if mujoco is not None:
+        from .mujoco_eval import run_block_mujoco
+
+        out = run_block_mujoco(sset, scenarios, ctrl, reach, mujoco)
+    else:
+        out = run_block(sset, scenarios, ctrl, reach)
     out.update({k: np.asarray(v, dtype=float).copy() for k, v in ctrl.params().items()})
     return out
 
@@ -300,11 +307,14 @@ def evaluate(
     draw_columns: list | None = None,
     progress=None,
     scheduler: str | None = None,
+    mujoco: dict | None = None,
 ) -> RobustResult:
     """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``; chunked over
     candidates (``chunk_size`` candidates per task); identical for any chunking, jobs and
     backend (``dask`` with the ``scheduler`` tcp://HOST:PORT of a Dask cluster).
-    ``progress(k)``, if given, hears the candidates done so far as the chunks finish."""
+    ``progress(k)``, if given, hears the candidates done so far as the chunks finish.
+    ``mujoco``: run on the MuJoCo plant with these options instead of the set's Pioneer
+    (:mod:`linterp.tuning.mujoco_eval` maps the set's plant spread onto it)."""
     import time
 
     if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
@@ -322,7 +332,7 @@ def evaluate(
     scenarios = sset.draw(seed, n_scenarios, stream=stream)
     v_law = v_law or cfg.get("controller.v_law")
     chunk = chunk_size or max(1, 2048 // n_scenarios)
-    tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance)
+    tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {}, reach_distance, mujoco)
              for a in range(0, n, chunk)]  # fmt: skip
     parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}

@@ -49,8 +49,11 @@ def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
 
 
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
-                   threshold, confidence, label=None, out=None):  # fmt: skip
+                   threshold, confidence, label=None, out=None, mujoco=None):  # fmt: skip
     """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
+
+    ``mujoco``: the MuJoCo plant's options (a dict, maybe empty) to validate on the
+    skid-steer P3-AT instead of the set's Pioneer (:mod:`linterp.tuning.mujoco_eval`).
 
     With ``out``, that directory is created and proved writable after the inputs are
     read and checked and before any simulation (bad input creates nothing).
@@ -82,7 +85,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     res = evaluate(
         sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
-        v_law=meta.get("v_law"), options=options, draw_columns=cols,
+        v_law=meta.get("v_law"), options=options, draw_columns=cols, mujoco=mujoco,
     )  # fmt: skip
     c = res.matrix(cost_column(cost))[0]
     summary = validation_summary(c, res.matrix("diverged_at")[0] >= 0, threshold, confidence)
@@ -104,4 +107,15 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
+    if mujoco is not None:
+        summary.update(plant="mujoco", plant_options=dict(mujoco),
+                       versions=library_versions("mujoco", scipy=True))  # fmt: skip
+        for k, v in _mujoco_members(sset, scen).items():
+            table[k] = v
     return summary, table
+
+
+def _mujoco_members(sset, scen) -> dict:
+    from .mujoco_eval import mujoco_members
+
+    return mujoco_members(sset, scen)
