@@ -47,6 +47,15 @@ BENCH_DOC ?= docs/performance.md
 bench:
 	PYTHONPATH=src $(PYTHON) benchmarks/bench.py --runs 5 --out $(BENCH_OUT)/bench.json --doc $(BENCH_DOC)
 
+# MuJoCo plant speed (docs/mujoco.md): the stepping loop against the batched rollout path
+# and the fast model, sims/s of 60 s episodes on 2 cores, medians of 5 interleaved rounds
+# with the load average of each; writes benchmarks/results/mujoco.json. About 5 minutes
+# at the default size on 2 free cores; MUJOCO_BENCH_BATCH=16 for a larger batch.
+MUJOCO_BENCH_BATCH ?= 8
+.PHONY: bench-mujoco
+bench-mujoco:
+	PYTHONPATH=src $(PYTHON) benchmarks/bench_mujoco.py --batch $(MUJOCO_BENCH_BATCH) --runs 5 --cores $(JOBS) --out $(BENCH_OUT)/mujoco.json
+
 # ruff (format and rules, complexity included) and the layer contracts of pyproject.toml
 # Search methods against random search on budget, 20 seeds each (docs/optimisers.md);
 # about an hour on 2 cores. Never part of `make test`.

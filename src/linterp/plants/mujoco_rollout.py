@@ -271,6 +271,11 @@ class MujocoBatch:
         """One rollout call: every member from (init, warm) under ctrl; (B, nsub, nfull)."""
         B, nsub = ctrl.shape[:2]
         if self._rollout is None:
+            if not hasattr(_mj_rollout, "Rollout"):
+                raise LinterpError(
+                    f"plant.stepping = 'rollout' needs mujoco.rollout.Rollout (MuJoCo "
+                    f"{mujoco.__version__} has none); use plant.stepping = 'loop'"
+                )
             # nthread = 1: rollout on the calling thread, no pool
             self._rollout = _mj_rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
             self._datas = [mujoco.MjData(models[0]) for _ in range(self.nthread)]

@@ -1,0 +1,114 @@
+"""The MuJoCo plant's stepping paths and cheaper models against the reference model.
+
+On the Table 1 scenario of configs/mujoco.toml, the same root sets (the best of the
+committed mujoco tuning per p, then --n draws U(0.88, 0.99) per p, seed 0) run on
+
+* the stepping loop (``plant.stepping = "loop"``, the plant before the batched path),
+* the reference model through the batched rollout path (the default),
+* each cheaper model of --fast (MuJoCo step, cone), with its own calibrated track,
+
+and the script prints, per model and p, the trajectory difference from the stepping loop
+(largest position difference over the runs), the costs (median, best) and their
+difference run by run, and the rank correlation; and the calibrated effective track of
+each model. Writes a markdown table to --out (atomically). Usage:
+
+    PYTHONPATH=src python scripts/mujoco_fast_check.py --n 10 --out results/mujoco/fast_model.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from linterp._version import library_versions
+from linterp.core.controllers import LinearInterpolation
+from linterp.core.engine import simulate
+from linterp.io.results import atomic_path
+from linterp.native.loop import CompiledController
+from linterp.plants.mujoco import MujocoPioneer, calibrate_effective_track
+from linterp.scenario import Scenario
+from linterp.scenario.config import load_config
+
+# the best root sets of results/mujoco/report/report.md (4 digits)
+BEST = {0: [0.8828], 1: [0.8800, 0.8838], 2: [0.8844, 0.9027, 0.8929]}
+
+
+def roots(p: int, n: int) -> np.ndarray:
+    rng = np.random.default_rng(np.random.SeedSequence(0, spawn_key=(p,)))
+    return np.vstack([BEST[p], rng.uniform(0.88, 0.99, (n, p + 1))])
+
+
+def run(plant, p: int, R: np.ndarray, scen: Scenario):
+    ctrl = CompiledController(LinearInterpolation.from_roots(R, scen.Ts))
+    t0 = time.perf_counter()
+    res = simulate(ctrl, plant, scen.reference, scen.pose0, scen.n_steps, speeds0=scen.speeds0,
+                   window=scen.window, divergence_distance=scen.divergence_distance)  # fmt: skip
+    return res, time.perf_counter() - t0
+
+
+def spearman(a, b) -> float:
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def models(fast: list[str], nthread: int) -> dict:
+    out = {"stepping loop (before)": dict(stepping="loop"), "reference, rollout": {}}
+    for f in fast:
+        ts, cone = f.split(":")
+        out[f"{float(ts) * 1e3:g} ms, {cone}"] = dict(timestep=float(ts), cone=cone)
+    for kw in out.values():
+        if kw.get("stepping") != "loop":
+            kw["nthread"] = nthread
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=10, help="root sets per p besides the best")
+    ap.add_argument("--fast", default="0.005:elliptic,0.01:elliptic", help="timestep:cone,...")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=None)
+    a = ap.parse_args()
+    scen = Scenario.from_config(load_config("configs/mujoco.toml"))
+    lines, base = [], {}
+    for name, kw in models(a.fast.split(","), a.threads).items():
+        cal = calibrate_effective_track(**{k: v for k, v in kw.items() if k != "nthread"})
+        track = 0.711 if not kw.get("cone") else cal.effective_track
+        plant = MujocoPioneer(**kw, effective_track=track)
+        for p in (0, 1, 2):
+            res, wall = run(plant, p, roots(p, a.n), scen)
+            c = res.metrics()["cost"]
+            if name.startswith("stepping"):
+                base[p] = res
+            ref = base[p]
+            dpos = np.abs(res.states[:, :2] - ref.states[:, :2]).max()
+            rel = np.abs(c / ref.metrics()["cost"] - 1.0)
+            row = (f"| {name} | {cal.effective_track:.4f} | {p} | {int(res.diverged.sum())} | "
+                   f"{c[0]:.4g} | {np.median(c):.4g} | {dpos:.2g} | {np.median(rel):.2g} | "
+                   f"{rel.max():.2g} | {spearman(c, ref.metrics()['cost']):.3f} | "
+                   f"{wall:.1f} | {os.getloadavg()[0]:.1f} |")  # fmt: skip
+            lines.append(row)
+            print(row, flush=True)
+    head = ("| model | calibrated track (m) | p | diverged | best-roots C^Φ | median C^Φ | "
+            "max position difference from the loop (m) | median relative C^Φ difference | "
+            "max relative C^Φ difference | rank correlation | wall time (s) | load |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    text = (
+        "# The MuJoCo plant's stepping paths and cheaper models\n\n"
+        f"Table 1 scenario (configs/mujoco.toml, 60 s), {a.n + 1} root sets per p (the best of "
+        "the committed tuning, then draws U(0.88, 0.99), seed 0); cheaper models with their "
+        "own calibrated effective track. Generated by scripts/mujoco_fast_check.py "
+        f"(versions: {library_versions('mujoco')}).\n\n" + head + "\n" + "\n".join(lines) + "\n"
+    )
+    if a.out is not None:
+        with atomic_path(a.out) as tmp:
+            tmp.write_text(text)
+        print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
