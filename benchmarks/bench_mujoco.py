@@ -9,11 +9,14 @@ each of --runs rounds so that a changing machine load hits every variant alike:
                 processes as ``linterp tune --jobs`` splits it;
 * ``rollout``   the reference model, the whole batch in one process, one
                 ``mujoco.rollout`` call per sample on --cores threads;
-* ``fast``      the same with the cheaper model (--fast-timestep, --fast-cone).
+* ``fast …``    the same with each cheaper model of --fast (MuJoCo step and cone, with
+                the model's own calibrated effective track: docs/mujoco.md).
 
 Also µs per MuJoCo step of each model (one ``MjData``, ``mj_step`` with ``nstep``, a
 turning robot): the physics floor. Each measurement records the 1-minute load average
-beside it; the medians over the rounds are reported. Writes --out (JSON) and prints a
+beside it, and the CPU time of the threads that simulated (a load-independent measure:
+--cores divided by the CPU seconds per simulation is the rate on free cores, if the
+work scales); the medians over the rounds are reported. Writes --out (JSON) and prints a
 markdown table. ``make bench-mujoco`` runs it (``MUJOCO_BENCH_BATCH`` sets the size).
 """
 
@@ -33,8 +36,9 @@ import numpy as np
 CONFIG = "configs/mujoco.toml"
 
 
-def _episode(plant_kw: dict, roots: np.ndarray, seconds: float) -> float:
-    """Wall time of one batch of closed-loop episodes on a MuJoCo plant built from kw."""
+def _episode(plant_kw: dict, roots: np.ndarray, seconds: float) -> tuple[float, float]:
+    """(wall time, CPU time of the process's threads) of one batch of closed-loop
+    episodes on a MuJoCo plant built from kw."""
     from linterp.core.controllers import LinearInterpolation
     from linterp.core.engine import simulate
     from linterp.native.loop import CompiledController
@@ -47,23 +51,32 @@ def _episode(plant_kw: dict, roots: np.ndarray, seconds: float) -> float:
     plant.initial_state(np.zeros((3, 1)))  # builds the model: not part of the episode
     ctrl = CompiledController(LinearInterpolation.from_roots(roots, scen.Ts))
     n = int(round(seconds / scen.Ts))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = simulate(ctrl, plant, scen.reference, scen.pose0, n, speeds0=scen.speeds0,
                    record=False, window=scen.window)  # fmt: skip
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     if res.diverged.any():
         raise RuntimeError(f"{int(res.diverged.sum())} benchmark runs diverged: {plant_kw}")
-    return wall
+    return wall, cpu
 
 
-def _loop(pool, cores, roots, seconds) -> float:
-    """The stepping loop, the batch split over the worker processes (wall of the slowest)."""
+def _loop(pool, cores, roots, seconds) -> tuple[float, float]:
+    """The stepping loop, the batch split over the worker processes: (wall, summed CPU)."""
     t0 = time.perf_counter()
     parts = np.array_split(roots, cores)
     futs = [pool.submit(_episode, {"stepping": "loop"}, p, seconds) for p in parts if len(p)]
-    for f in futs:
-        f.result()
-    return time.perf_counter() - t0
+    cpu = sum(f.result()[1] for f in futs)
+    return time.perf_counter() - t0, cpu
+
+
+def _fast_models(text: str) -> dict:
+    """{name: plant options} of --fast "timestep:cone:track,..."."""
+    out = {}
+    for item in text.split(","):
+        ts, cone, track = item.split(":")
+        out[f"fast {float(ts) * 1e3:g} ms {cone}"] = dict(timestep=float(ts), cone=cone,
+                                                         effective_track=float(track))  # fmt: skip
+    return out
 
 
 def step_cost(timestep: float, cone: str, seconds: float = 2.0) -> float:
@@ -86,16 +99,18 @@ def step_cost(timestep: float, cone: str, seconds: float = 2.0) -> float:
     return best * 1e6
 
 
-def _record(rows, variant, wall, batch, seconds):
+def _record(rows, variant, times, batch, seconds):
+    wall, cpu = times
     rows.append({"variant": variant, "wall_s": wall, "sims_per_s": batch / wall,
-                 "episode_s": seconds, "batch": batch, "load1": os.getloadavg()[0]})  # fmt: skip
-    print(f"  {variant:<8} {batch / wall:7.2f} sims/s  ({wall:.1f} s, load {rows[-1]['load1']:.1f})",
-          flush=True)  # fmt: skip
+                 "cpu_s_per_sim": cpu / batch, "episode_s": seconds, "batch": batch,
+                 "load1": os.getloadavg()[0]})  # fmt: skip
+    print(f"  {variant:<20} {batch / wall:7.2f} sims/s, {cpu / batch:.3f} CPU s per sim "
+          f"({wall:.1f} s, load {rows[-1]['load1']:.1f})", flush=True)  # fmt: skip
 
 
 def measure(a) -> dict:
     roots = np.random.default_rng(0).uniform(0.88, 0.99, (a.batch, 2))
-    fast = {"timestep": a.fast_timestep, "cone": a.fast_cone, "nthread": a.cores}
+    fast = _fast_models(a.fast)
     ref = {"nthread": a.cores}
     rows, steps = [], []
     with ProcessPoolExecutor(a.cores) as pool:
@@ -106,39 +121,43 @@ def measure(a) -> dict:
             print(f"round {r + 1}/{a.runs}", flush=True)
             _record(rows, "loop", _loop(pool, a.cores, roots, a.seconds), a.batch, a.seconds)
             _record(rows, "rollout", _episode(ref, roots, a.seconds), a.batch, a.seconds)
-            _record(rows, "fast", _episode(fast, roots, a.seconds), a.batch, a.seconds)
-            steps.append({"reference_us": step_cost(0.002, "elliptic"),
-                          "fast_us": step_cost(a.fast_timestep, a.fast_cone),
-                          "load1": os.getloadavg()[0]})  # fmt: skip
+            for name, kw in fast.items():
+                _record(rows, name, _episode(kw | ref, roots, a.seconds), a.batch, a.seconds)
+            step = {"reference": step_cost(0.002, "elliptic")}
+            step |= {k: step_cost(kw["timestep"], kw["cone"]) for k, kw in fast.items()}
+            steps.append(step | {"load1": os.getloadavg()[0]})
     return {"rows": rows, "step_cost": steps, "fast": fast}
 
 
 def summary(res: dict) -> dict:
     med = {}
-    for v in ("loop", "rollout", "fast"):
+    variants = list(dict.fromkeys(r["variant"] for r in res["rows"]))
+    for v in variants:
         rs = [r for r in res["rows"] if r["variant"] == v]
         med[v] = {"sims_per_s": statistics.median(r["sims_per_s"] for r in rs),
+                  "cpu_s_per_sim": statistics.median(r["cpu_s_per_sim"] for r in rs),
                   "load1": [round(r["load1"], 2) for r in rs]}  # fmt: skip
-    for k in ("reference_us", "fast_us"):
-        med[k] = statistics.median(s[k] for s in res["step_cost"])
-    med["rollout_over_loop"] = med["rollout"]["sims_per_s"] / med["loop"]["sims_per_s"]
-    med["fast_over_loop"] = med["fast"]["sims_per_s"] / med["loop"]["sims_per_s"]
+        med[v]["over_loop"] = med[v]["sims_per_s"] / med["loop"]["sims_per_s"]
+    med["us_per_step"] = {k: statistics.median(s[k] for s in res["step_cost"])
+                          for k in res["step_cost"][0] if k != "load1"}  # fmt: skip
     return med
 
 
 def table(med: dict, a) -> str:
-    return "\n".join([
-        f"| path | sims/s of {a.seconds:g} s episodes (median of {a.runs}) | × loop | load averages |",
-        "|---|---|---|---|",
-        f"| stepping loop, {a.cores} processes | {med['loop']['sims_per_s']:.2f} | 1 | {med['loop']['load1']} |",
-        f"| rollout, reference model, {a.cores} threads | {med['rollout']['sims_per_s']:.2f} | "
-        f"{med['rollout_over_loop']:.2f} | {med['rollout']['load1']} |",
-        f"| rollout, fast model ({a.fast_timestep * 1e3:g} ms, {a.fast_cone}), {a.cores} threads | "
-        f"{med['fast']['sims_per_s']:.2f} | {med['fast_over_loop']:.2f} | {med['fast']['load1']} |",
-        "",
-        f"µs per MuJoCo step (one core, median of {a.runs}): reference {med['reference_us']:.1f}, "
-        f"fast {med['fast_us']:.1f}",
-    ])  # fmt: skip
+    names = {"loop": f"stepping loop, {a.cores} processes",
+             "rollout": f"rollout, reference model, {a.cores} threads"}  # fmt: skip
+    lines = [f"| path | sims/s of {a.seconds:g} s episodes (median of {a.runs}) | × loop | "
+             f"CPU s per sim | {a.cores} / CPU s per sim | load averages |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for v, m in med.items():
+        if isinstance(m, dict) and "sims_per_s" in m:
+            label = names.get(v, f"rollout, {v}, {a.cores} threads")
+            lines.append(
+                f"| {label} | {m['sims_per_s']:.2f} | {m['over_loop']:.2f} | "
+                f"{m['cpu_s_per_sim']:.3f} | {a.cores / m['cpu_s_per_sim']:.2f} | {m['load1']} |"
+            )
+    steps = ", ".join(f"{k} {v:.1f}" for k, v in med["us_per_step"].items())
+    return "\n".join(lines + ["", f"µs per MuJoCo step (one core, median of {a.runs}): {steps}"])
 
 
 def main():
@@ -147,8 +166,11 @@ def main():
     ap.add_argument("--runs", type=int, default=5, help="interleaved rounds (median)")
     ap.add_argument("--seconds", type=float, default=60.0, help="episode length, s")
     ap.add_argument("--cores", type=int, default=2)
-    ap.add_argument("--fast-timestep", type=float, default=0.005)
-    ap.add_argument("--fast-cone", default="elliptic")
+    ap.add_argument(
+        "--fast",
+        default="0.005:elliptic:0.7399,0.01:elliptic:0.9041",
+        help="cheaper models timestep:cone:effective_track,...",
+    )
     ap.add_argument("--out", type=Path, default=Path("benchmarks/results/mujoco.json"))
     a = ap.parse_args()
     import mujoco

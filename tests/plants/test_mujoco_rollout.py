@@ -127,7 +127,8 @@ def test_mjspec_model_is_the_xml_model_with_its_parameters():
     assert np.all(m.jnt_actfrcrange[1:] == (-4.0, 4.0)) and np.all(m.dof_armature[6:] == 0.04)
 
 
-def test_a_bad_member_becomes_nan_and_leaves_the_others_alone():
+def test_a_bad_member_becomes_nan_and_leaves_the_others_alone(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warning to MUJOCO_LOG.TXT in the cwd
     plant = MujocoBatch()
     pose, speeds = _start(3)
     state = plant.initial_state(pose, speeds)
@@ -160,3 +161,18 @@ def test_closed_loop_differs_from_the_stepping_loop_only_as_much_as_the_warm_sta
     own = np.abs(zero.states[:, :2] - loop.states[:, :2]).max()
     assert own > 0 and diff <= 3.0 * own
     assert diff < 0.01  # and both are far below the tracking error scale of a step (3 cm)
+
+
+def test_the_vectorised_ramp_is_the_loops_repeated_steps_bit_for_bit():
+    from linterp.plants.mujoco_rollout import _ramp
+
+    rng = np.random.default_rng(7)
+    start = np.concatenate([rng.uniform(-1, 1, 300), [0.25, -0.5, 0.0]])
+    target = np.concatenate([rng.uniform(-1, 1, 300), [0.25, -0.5 + 1e-17, 0.1]])
+    step, nsub = 0.3 * 0.002, 50
+    got = _ramp(start, target, step, nsub)
+    for b in range(start.size):
+        s, t = float(start[b]), float(target[b])
+        for k in range(nsub):
+            s = t if abs(t - s) <= step else s + math.copysign(step, t - s)
+            assert got[b, k] == s, (b, k)

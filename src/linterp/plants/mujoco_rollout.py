@@ -112,6 +112,24 @@ def _member_rows(values: dict, B: int) -> np.ndarray:
     return np.stack(cols, axis=1)
 
 
+def _ramp(start, target, step, nsub):
+    """(B, nsub) setpoints after each MuJoCo step of a ramp from ``start`` to ``target`` by
+    at most ``step`` per MuJoCo step: s ← target if |target − s| ≤ step, else s ± step.
+
+    Until it lands, the setpoint moves by the same ±step every MuJoCo step, so the path is
+    a running sum; ``np.add.accumulate`` adds sequentially, giving the bits of the
+    stepping loop's repeated additions."""
+    inc = np.copysign(step, target - start)
+    terms = np.empty((start.size, nsub + 1))
+    terms[:, 0] = start
+    terms[:, 1:] = inc[:, None]
+    path = np.add.accumulate(terms, axis=1)  # path[:, k]: k steps of ±step from start
+    # it lands at the first step k whose previous value lies within step of the target
+    # (a target already met lands at once); NaN members never land and stay NaN
+    landed = np.logical_or.accumulate(np.abs(target[:, None] - path[:, :-1]) <= step, axis=1)
+    return np.where(landed, target[:, None], path[:, 1:])
+
+
 def _yaw(q) -> float:
     w, x, y, z = q
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -252,16 +270,12 @@ class MujocoBatch:
         """(controls (B, nsub, 8), final setpoints): the firmware ramp, one MuJoCo step per
         setpoint change, in the stepping loop's arithmetic (so the same numbers)."""
         h = self.timestep
-        dv, dw = self.accel * h, self.rot_accel * h
-        ctrl = np.empty((vs.size, nsub, 8))
-        for k in range(nsub):
-            if ((vs == vt) & (ws == wt)).all():
-                ctrl[:, k:] = ctrl[:, k - 1 : k] if k else self._ctrl_row(vs, ws)[:, None]
-                break
-            vs = np.where(np.abs(vt - vs) <= dv, vt, vs + np.copysign(dv, vt - vs))
-            ws = np.where(np.abs(wt - ws) <= dw, wt, ws + np.copysign(dw, wt - ws))
-            ctrl[:, k] = self._ctrl_row(vs, ws)
-        return ctrl, vs, ws
+        V = _ramp(vs, vt, self.accel * h, nsub)
+        W = _ramp(ws, wt, self.rot_accel * h, nsub)
+        half = 0.5 * self.effective_track * W
+        wl, wr = (V - half) / NOMINAL_RADIUS, (V + half) / NOMINAL_RADIUS
+        ctrl = np.stack([wl, wl, wr, wr, wl, wl, wr, wr], axis=2)
+        return ctrl, V[:, -1].copy(), W[:, -1].copy()
 
     def _ctrl_row(self, vs, ws):
         wl, wr = self.wheel_speeds(vs, ws)
