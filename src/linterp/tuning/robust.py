@@ -313,8 +313,7 @@ def evaluate(
     candidates (``chunk_size`` candidates per task); identical for any chunking, jobs and
     backend (``dask`` with the ``scheduler`` tcp://HOST:PORT of a Dask cluster).
     ``progress(k)``, if given, hears the candidates done so far as the chunks finish.
-    ``mujoco``: run on the MuJoCo plant with these options instead of the set's Pioneer
-    (:mod:`linterp.tuning.mujoco_eval` maps the set's plant spread onto it)."""
+    ``mujoco``: the MuJoCo plant's options, to run on it (:mod:`.mujoco_eval`)."""
     import time
 
     if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:

@@ -50,10 +50,8 @@ def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
 
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None, mujoco=None):  # fmt: skip
-    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
-
-    ``mujoco``: the MuJoCo plant's options (a dict, maybe empty) to validate on the
-    skid-steer P3-AT instead of the set's Pioneer (:mod:`linterp.tuning.mujoco_eval`).
+    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios;
+    ``mujoco``: the MuJoCo plant's options, to validate on it (:mod:`.mujoco_eval`).
 
     With ``out``, that directory is created and proved writable after the inputs are
     read and checked and before any simulation (bad input creates nothing).
@@ -108,14 +106,16 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     if mujoco is not None:
-        summary.update(plant="mujoco", plant_options=dict(mujoco),
-                       versions=library_versions("mujoco", scipy=True))  # fmt: skip
-        for k, v in _mujoco_members(sset, scen).items():
-            table[k] = v
+        _on_mujoco(summary, table, mujoco, sset, scen)
     return summary, table
 
 
-def _mujoco_members(sset, scen) -> dict:
+def _on_mujoco(summary: dict, table, options: dict, sset, scen) -> None:
+    """The plant, its options and MuJoCo's version in the summary; each scenario's
+    MuJoCo parameters in the table."""
     from .mujoco_eval import mujoco_members
 
-    return mujoco_members(sset, scen)
+    summary.update(plant="mujoco", plant_options=dict(options),
+                   versions=library_versions("mujoco", scipy=True))  # fmt: skip
+    for k, v in mujoco_members(sset, scen).items():
+        table[k] = v
