@@ -236,12 +236,18 @@ def _check_options(controller, options: dict | None) -> None:
 
 
 def _block_task(sset, scenarios, controller, p, draws, config_dict, v_law, options, reach,
-                window=None, start_n=None):  # fmt: skip
-    """One chunk of candidates on every scenario (module level: any joblib backend)."""
+                window=None, start_n=None, mujoco=None):  # fmt: skip
+    """One chunk of candidates on every scenario (module level: any joblib backend);
+    ``mujoco``: the MuJoCo plant's options, to run on it instead of the Pioneer."""
     cfg = config_from_dict(config_dict)
     S = len(scenarios)
     ctrl = build_candidates(controller, p, np.repeat(draws, S, axis=0), cfg, v_law, options)
-    out = run_block(sset, scenarios, ctrl, reach, window, start_n)
+    if mujoco is not None:
+        from .mujoco_eval import run_block_mujoco
+
+        out = run_block_mujoco(sset, scenarios, ctrl, reach, mujoco)
+    else:
+        out = run_block(sset, scenarios, ctrl, reach, window, start_n)
     out.update({k: np.asarray(v, dtype=float).copy() for k, v in ctrl.params().items()})
     return out
 
@@ -386,10 +392,12 @@ def evaluate(
     scheduler: str | None = None,
     window=None,  # a NamedWindow, for the cost_window column
     start_n=None,  # the common window's start per scenario
+    mujoco: dict | None = None,
 ) -> RobustResult:
     """Every row of ``draws`` on scenarios 0..n_scenarios−1 of ``stream``, ``chunk_size``
     candidates per task; identical for any chunking, jobs and backend (``dask``: with the
-    ``scheduler`` tcp://HOST:PORT); ``progress(k)`` hears the candidates done so far."""
+    ``scheduler`` tcp://HOST:PORT); ``progress(k)`` hears the candidates done so far;
+    ``mujoco``: the MuJoCo plant's options, to run on it (:mod:`.mujoco_eval`)."""
     import time
 
     if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
@@ -407,7 +415,7 @@ def evaluate(
     v_law = v_law or cfg.get("controller.v_law")
     chunk = chunk_size or default_block(n, n_scenarios, jobs)
     tasks = [(sset, scenarios, controller, p, draws[a : a + chunk], cfg.data, v_law, options or {},
-              reach_distance, window, start_n) for a in range(0, n, chunk)]  # fmt: skip
+              reach_distance, window, start_n, mujoco) for a in range(0, n, chunk)]  # fmt: skip
     parts = _run_blocks(tasks, int(jobs), backend, progress, scheduler)
     cols = {k: np.concatenate([q[k] for q in parts]) for k in parts[0]}
     gains = [k for k in parts[0] if k not in METRIC_COLUMNS]

@@ -66,10 +66,13 @@ def _beside(summary: dict, costs, table, sset, window) -> None:
 
 
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
-                   threshold, confidence, label=None, out=None):  # fmt: skip
-    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios. With
-    ``out``, that directory is created and proved writable after the inputs are read and
-    checked and before any simulation (bad input creates nothing)."""
+                   threshold, confidence, label=None, out=None, mujoco=None):  # fmt: skip
+    """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios;
+    ``mujoco``: the MuJoCo plant's options, to validate on it (:mod:`.mujoco_eval`).
+
+    With ``out``, that directory is created and proved writable after the inputs are
+    read and checked and before any simulation (bad input creates nothing).
+    """
     import pandas as pd
 
     gains = Path(gains)
@@ -99,7 +102,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
         v_law=meta.get("v_law"), options=options, draw_columns=cols,
-        window=None if window.kind == "common" else window,
+        window=None if window.kind == "common" else window, mujoco=mujoco,
     )  # fmt: skip
     c = res.matrix(cost_column(cost))[0]
     summary = validation_summary(c, res.matrix("diverged_at")[0] >= 0, threshold, confidence)
@@ -125,4 +128,17 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
 
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
+    if mujoco is not None:
+        _on_mujoco(summary, table, mujoco, sset, scen)
     return summary, table
+
+
+def _on_mujoco(summary: dict, table, options: dict, sset, scen) -> None:
+    """The plant, its options and MuJoCo's version in the summary; each scenario's
+    MuJoCo parameters in the table."""
+    from .mujoco_eval import mujoco_members
+
+    summary.update(plant="mujoco", plant_options=dict(options),
+                   versions=library_versions("mujoco", scipy=True))  # fmt: skip
+    for k, v in mujoco_members(sset, scen).items():
+        table[k] = v
