@@ -113,6 +113,46 @@ def _lying_results(w: Path, good: Path) -> None:
     shutil.copy(good, d / "tune_li_lsq_p1.parquet")
 
 
+def _kinds(w: Path, good: Path) -> None:
+    """kinds/: copies of a good table with other names, damaged, and linterp's other kinds
+    of table (a robust run's three tables, an exported gains table)."""
+    d = w / "kinds"
+    d.mkdir()
+    table = pq.read_table(good)
+    meta = json.loads(table.schema.metadata[META_KEY])
+    cfg = meta["config"]
+
+    def put(name, tab=table, new_meta=None):
+        if new_meta is not None:
+            tab = tab.replace_schema_metadata({META_KEY: json.dumps(new_meta).encode()})
+        pq.write_table(tab, d / name)
+
+    def col(name, values):
+        i = table.column_names.index(name)
+        return table.set_column(i, name, pa.array(values, type=table.schema.field(name).type))
+
+    cost = table.column("cost").to_pylist()
+    for c in ("K1", "cost", "sim"):
+        put(f"no_{c}.parquet", table.drop([c]))
+    put("zero.parquet", table.slice(0, 0))
+    put("config_empty.parquet", new_meta=meta | {"config": {}})
+    put("ts_fast.parquet", new_meta=meta | {"config": cfg | {"simulation": cfg["simulation"]
+                                                              | {"Ts": "fast"}}})  # fmt: skip
+    put("draws_zz.parquet", new_meta=meta | {"draw_columns": ["r1", "zz"]})
+    put("nan_cost.parquet", col("cost", [float("nan"), *cost[1:]]))
+    put("neg_cost.parquet", col("cost", [-1.0, *cost[1:]]))
+    put("nan_gain.parquet", col("K1", [float("nan"), *table.column("K1").to_pylist()[1:]]))
+    put("dup_sims.parquet", col("sim", [0, 0, 1, 2]))
+    put("sims_10.parquet", col("sim", [10, 11, 12, 13]))
+    put("diverged_finite.parquet", col("status", ["diverged", "ok", "ok", "ok"]))
+    for case in ("nan_cost", "neg_cost", "nan_gain", "dup_sims", "diverged_finite"):
+        (w / "res" / f"k_{case}").mkdir()
+        shutil.copy(d / f"{case}.parquet", w / "res" / f"k_{case}" / "tune_li_lsq_p1.parquet")
+    rob = [*G, "--out", f"{w}/rob", "--scenario-set", "nominal", "--n-scenarios", "2"]
+    r = runner.invoke(app, [a.replace("{W}", str(w)) for a in ["robust", "--p", "1", *FAST, *rob]])
+    assert r.exit_code == 0, r.output
+
+
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):
     w = tmp_path_factory.mktemp("world")
@@ -147,6 +187,7 @@ def world(tmp_path_factory):
     res = tune(cfg, 1, n=4, backend="sequential")
     good = write_tune(res, w / "good")
     _lying_results(w, good)
+    _kinds(w, good)
     out = w / "out"  # a finished table that no refused command may touch
     write_tune(tune(cfg, 0, n=4, backend="sequential"), out)
     ck = w / "ckpt"  # an unfinished run of p = 1, n = 4, chunks of 2
@@ -181,6 +222,14 @@ X = ["export", "--out", "{W}/exported"]
 VG = ["validate", "--scenario-set", "nominal", "--n-scenarios", "2", "--out", "{W}/val", "--gains"]
 VG0 = ["validate", "--n-scenarios", "2", "--gains", "{W}/good/tune_li_lsq_p1.parquet"]
 V = [*VG, "{W}/good/tune_li_lsq_p1.parquet"]  # a validate that would otherwise run
+
+
+K = "{W}/kinds"
+GOOD = "{W}/good/tune_li_lsq_p1.parquet"
+MATRIX = "{W}/rob/tune_nominal_li_p1_matrix.parquet"
+HISTORY = "{W}/rob/tune_nominal_li_p1_history.parquet"
+SG = ["simulate", *G, "--gains"]
+VG1 = ["validate", "--scenario-set", "nominal", "--n-scenarios", "2", "--gains"]
 
 
 def _set(key_value: str, fragment: str | None = None):
@@ -537,6 +586,36 @@ CASES = {
     "robust-reach-negative": ([*R, "--reach-distance", "-3"], "--reach-distance"),
     "robust-objective-bad": ([*R, "--objective", "cvar:1.5"], "--objective"),
     "validate-out-file": ([*VG0, "--scenario-set", "nominal", "--out", "{W}/afile"], "--out"),
+    # ---- one reader for every kind of table (issue 21, item 1) -----------------------
+    "kinds-export-renamed-no-gain": ([*X, "--from", f"{K}/no_K1.parquet"], "K1"),
+    "kinds-export-renamed-no-cost": ([*X, "--from", f"{K}/no_cost.parquet"], "cost"),
+    "kinds-export-renamed-no-sim": ([*X, "--from", f"{K}/no_sim.parquet"], "sim"),
+    "kinds-compare-renamed-no-cost": (["compare", GOOD, f"{K}/no_cost.parquet"], "cost"),
+    "kinds-simulate-renamed-no-cost": ([*SG, f"{K}/no_cost.parquet"], "cost"),
+    "kinds-validate-renamed-no-cost": ([*VG1, f"{K}/no_cost.parquet"], "cost"),
+    "kinds-compare-zero-rows": (["compare", GOOD, f"{K}/zero.parquet"], "0 rows"),
+    "kinds-simulate-zero-rows": ([*SG, f"{K}/zero.parquet"], "0 rows"),
+    "kinds-plot-zero-rows": (["plot", f"{K}/zero.parquet", "--out", "{W}/z.png"], "0 rows"),
+    "kinds-export-matrix": ([*X, "--from", MATRIX], "cost matrix"),
+    "kinds-compare-matrix": (["compare", GOOD, MATRIX], "cost matrix"),
+    "kinds-simulate-matrix": ([*SG, MATRIX], "cost matrix"),
+    "kinds-simulate-history": ([*SG, HISTORY], "search history"),
+    "kinds-validate-matrix": ([*VG1, MATRIX], "cost matrix"),
+    "kinds-export-config-empty": ([*X, "--from", f"{K}/config_empty.parquet"], "config"),
+    "kinds-export-ts-fast": ([*X, "--from", f"{K}/ts_fast.parquet"], "simulation.Ts"),
+    "kinds-simulate-draw-columns": ([*SG, f"{K}/draws_zz.parquet"], "draw_columns"),
+    "kinds-compare-directory": (["compare", GOOD, "{W}/good"], "directory"),
+    "kinds-simulate-directory": ([*SG, "{W}/good"], "directory"),
+    "kinds-export-directory": ([*X, "--from", "{W}/good"], "directory"),
+    "kinds-report-nan-cost": ([*RP, "{W}/res/k_nan_cost"], "NaN"),
+    "kinds-report-negative-cost": ([*RP, "{W}/res/k_neg_cost"], "negative"),
+    "kinds-report-nan-gain": ([*RP, "{W}/res/k_nan_gain"], "K1"),
+    "kinds-report-duplicated-sims": ([*RP, "{W}/res/k_dup_sims"], "more than once"),
+    "kinds-report-diverged-finite": ([*RP, "{W}/res/k_diverged_finite"], "diverged"),
+    "kinds-compare-nan-cost": (["compare", GOOD, f"{K}/nan_cost.parquet"], "NaN"),
+    "kinds-simulate-sim-not-a-row": ([*SG, f"{K}/sims_10.parquet", "--sim", "1"], "10..13"),
+    "kinds-simulate-gains-and-p": ([*SG, GOOD, "--p", "2"], "--p"),
+    "kinds-simulate-gains-and-roots": ([*SG, GOOD, "--roots", "0.9,0.9"], "--roots"),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

@@ -121,6 +121,7 @@ def test_missing_and_diverged_tables(tmp_path, li_table):
 
     df, meta = read_tune(li_table)
     df.loc[1, "status"], df.loc[1, "diverged_at"] = "diverged", 17
+    df.loc[1, "cost"] = float("inf")  # a run that diverged costs inf
     table = pa.Table.from_pandas(df, preserve_index=False)
     path = write_table(
         table.replace_schema_metadata({META_KEY: json.dumps(meta).encode()}), tmp_path / "t.parquet"

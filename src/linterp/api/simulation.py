@@ -46,30 +46,29 @@ def _roots(text: str, p: int):
 
 
 def _from_gains(path: Path, sim: int | None, controller: str | None, v_law: str | None):
-    """(family, p, draws row, v_law, source) of run ``sim`` (default: the best) of a
-    tuning table."""
+    """(family, p, draws row, v_law, source) of run ``sim`` (default: the best by the
+    table's own objective) of a table of gains (:data:`~linterp.io.kinds.GAINS_KINDS`)."""
     import numpy as np
 
-    from ..io.results import family_of, read_tune
+    from ..io.kinds import GAINS_KINDS, read_table
+    from ..io.results import family_of
 
-    df, meta = read_tune(path)
+    table = read_table(path, GAINS_KINDS, "gains")
+    df, meta = table.df, table.meta
     fam = family_of(meta)
     if controller is not None and controller != fam.name:
         raise LinterpError(
             f"controller {controller} differs from the gains file's controller {fam.name}",
             param="controller",
         )
-    if sim is None:
-        sim = int(df["sim"].iloc[int(np.argmin(df["cost"].to_numpy()))])
-    if not 0 <= sim < len(df):
-        raise LinterpError(
-            f"sim must be in [0, {len(df) - 1}] for '{path}'; got {sim}", param="sim"
-        )
-    row = df[df["sim"] == sim].iloc[0]
+    i = table.best_row() if sim is None else table.row_of_sim(sim)
+    row = df.iloc[i]
     p = int(meta["p"])
     draws = np.array([[float(row[c]) for c in fam.draw_columns(p)]])
     law = v_law or (meta["v_law"] if fam.uses_v_law else "lsq")
-    return fam, p, draws, law, f"{path.name} sim {sim} (its cost {row['cost']:.6g})"
+    what = f"its {table.objective}" if table.objective != "cost" else "its cost"
+    source = f"{path.name} sim {int(row['sim'])} ({what} {row[table.objective]:.6g})"
+    return fam, p, draws, law, source
 
 
 def _controller(roots, p, gains, sim, controller, v_law, cfg, Ts):
@@ -80,7 +79,14 @@ def _controller(roots, p, gains, sim, controller, v_law, cfg, Ts):
 
     options = {"theta_ref0": cfg.get("controller.theta_ref0")}
     if gains is not None:
+        if roots is not None:
+            raise LinterpError("roots cannot be given with `gains` FILE", param="roots")
+        given = p
         fam, p, draws, law, source = _from_gains(Path(gains), sim, controller, v_law)
+        if given is not None and given != p:
+            raise LinterpError(
+                f"p {given} differs from the gains file's p = {p}; leave it out", param="p"
+            )
         return fam.build(draws, p, Ts, options | {"v_law": law}), p, source
     fam = family(controller or "li")
     if fam.name != "li":

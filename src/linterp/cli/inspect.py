@@ -119,11 +119,12 @@ def plot(
 
         names = pq.read_schema(run).names
         if "sim" in names and "cost" in names and "x" not in names:  # a tuning table
-            from ..io.results import read_tune
+            from ..io.kinds import read_table
 
-            df, meta = read_tune(run)
+            table = read_table(run, ("montecarlo", "search"), "run")
+            meta = table.meta
             title = f"{run.name}: controller {meta['controller']}, v_law {meta['v_law']}"
-            typer.echo(f"wrote {fig2({meta['p']: df['cost'].to_numpy()}, target, title)}")
+            typer.echo(f"wrote {fig2({meta['p']: table.costs()}, target, title)}")
             return
     res, meta = _run_result(run)
     title = meta.get("legend") or run.name
@@ -163,7 +164,7 @@ def compare(
 
     Each file is tested against the first: Mann–Whitney U (two-sided) and the
     Vargha–Delaney A12; both are rank based, so diverged runs count as the worst costs."""
-    from ..io.results import read_tune
+    from ..io.kinds import read_table
 
     if len(files) < 2:
         raise LinterpError("compare needs at least two tuning files", param="files")
@@ -173,7 +174,8 @@ def compare(
 
         figure_format(plot, "--plot")
         ensure_writable_file(plot, "--plot")
-    costs = {f: read_tune(f)[0]["cost"].to_numpy(float) for f in files}
+    accept = ("montecarlo", "search", "candidates")
+    costs = {f: read_table(f, accept, "files").costs() for f in files}
     typer.echo("Costs C^Φ (eq. 25):")
     for f, c in costs.items():
         typer.echo(_row(f, c))

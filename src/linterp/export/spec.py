@@ -89,21 +89,22 @@ class ExportSpec:
         )
 
 
-def _pick_row(df, sim: int | None, best: bool | None, path) -> int:
-    """Row index of the requested simulation (``sim``) or of the minimum-cost one."""
+def _pick_row(table, sim: int | None, best: bool | None) -> int:
+    """Row index of the requested simulation (``sim``) or of the best one by the table's
+    own objective (:meth:`~linterp.io.kinds.Table.best_row`: never a NaN)."""
     if sim is not None and best:
-        raise LinterpError("give either --sim N or --best, not both")
+        raise LinterpError("give either --sim N or --best, not both", param="sim")
     if sim is None:
-        cost = df["cost"].to_numpy(dtype=float)
-        if not np.isfinite(cost).any():
-            raise LinterpError(f"results file '{path}' has no run with a finite cost to export")
-        return int(np.argmin(np.where(np.isfinite(cost), cost, np.inf)))
+        return table.best_row()
     if isinstance(sim, bool) or not isinstance(sim, int | np.integer):
-        raise LinterpError(f"sim must be an integer in [0, {len(df) - 1}]; got {sim!r}")
-    rows = np.flatnonzero(df["sim"].to_numpy() == sim)
-    if rows.size != 1:
-        raise LinterpError(f"sim must be one of the table's sims, 0..{len(df) - 1}; got {sim}")
-    return int(rows[0])
+        raise LinterpError(f"sim must be an integer; got {sim!r}", param="sim")
+    sims = table.df["sim"].to_numpy()
+    if not (sims == sim).any():
+        raise LinterpError(
+            f"sim must be one of the table's sims, {sims.min()}..{sims.max()}; got {sim}",
+            param="sim",
+        )
+    return table.row_of_sim(int(sim))
 
 
 def _li_options(options: dict | None) -> dict:
@@ -143,9 +144,10 @@ def load_spec(
 
     ``options`` adds LinearInterpolation anti-windup keywords (li tables only).
     """
-    from linterp.io.results import read_tune
+    from linterp.io.kinds import GAINS_KINDS, read_table
 
-    df, meta = read_tune(path)
+    table = read_table(path, GAINS_KINDS, "from")
+    df, meta = table.df, table.meta
     kind = meta.get("controller", "li")
     if kind not in KINDS:
         raise LinterpError(
@@ -153,9 +155,9 @@ def load_spec(
         )
     if best is False and sim is None:
         raise LinterpError("give --sim N or --best (the minimum-cost run)")
-    i = _pick_row(df, sim, best, path)
+    i = _pick_row(table, sim, best)
     row = df.iloc[i]
-    if row["status"] != "ok":
+    if "status" in df.columns and row["status"] != "ok":
         raise LinterpError(
             f"sim {int(row['sim'])} of '{path}' diverged at sample {int(row['diverged_at'])}; "
             "export a run that did not diverge"
@@ -168,7 +170,7 @@ def load_spec(
     else:
         names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
         gains = {g: float(row[g]) for g in names}
-        draw = [c for c in df.columns if c not in _NOT_DRAWS]
+        draw = meta.get("draw_columns") or [c for c in df.columns if c not in _NOT_DRAWS]
     opts = _li_options(options)
     if opts and kind != "li":
         raise LinterpError(f"anti-windup options apply to the li controller; '{path}' is {kind}")
@@ -176,7 +178,7 @@ def load_spec(
         kind=kind,
         source=str(path),
         sim=int(row["sim"]),
-        cost=float(row["cost"]),
+        cost=float(row[table.objective]),
         gains=gains,
         draws={c: float(row[c]) for c in draw},
         Ts=float(cfg["simulation"]["Ts"]),

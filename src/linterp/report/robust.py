@@ -15,6 +15,7 @@ import numpy as np
 
 from .._files import atomic_path
 from ..errors import LinterpError
+from ..io.kinds import read_table
 from ..io.names import (
     ROBUST_SUMMARY,
     ROBUST_VALIDATION_FIGURE,
@@ -24,7 +25,7 @@ from ..io.names import (
     tune_filename,
     validation_glob,
 )
-from ..io.results import read_tune, write_frame
+from ..io.results import write_frame
 from .plots import pyplot, save_figure
 from .windows import windows_markdown
 
@@ -62,12 +63,13 @@ def tuning_rows(directory: str | Path) -> list[dict]:
     """One row per robust tuning file: budget, time, memory, best gains per objective."""
     rows = []
     for f in sorted(Path(directory).glob(robust_candidates_glob())):
-        df, meta = read_tune(f)
+        table = read_table(f, ("candidates",), "directory")
+        df, meta = table.df, table.meta
         best = {}
         for obj in ("mean", "cvar:0.9", "max"):
             col = df[obj].to_numpy(dtype=float)
             if np.isfinite(col).any():
-                b = int(np.argmin(col))
+                b = int(np.argmin(np.where(np.isfinite(col), col, np.inf)))
                 gains = ", ".join(f"{g}={df[g].iloc[b]:.4g}" for g in meta["gain_columns"])
                 best[obj] = (float(col[b]), int(df["sim"].iloc[b]), gains)
             else:
@@ -258,7 +260,8 @@ def export_best_gains(
     reads like a Table 1 tuning file; its ``cost`` column holds the objective value."""
     import pandas as pd
 
-    df, meta = read_tune(candidates)
+    table = read_table(candidates, ("candidates",), "candidates")
+    df, meta = table.df, table.meta
     if objective not in df.columns:
         raise LinterpError(
             f"objective {objective!r} is not a column of '{candidates}'", param="objective"
@@ -269,7 +272,7 @@ def export_best_gains(
             f"candidates '{candidates}' has no feasible candidate under {objective}",
             param="candidates",
         )
-    b = int(np.argmin(col))
+    b = int(np.argmin(np.where(np.isfinite(col), col, np.inf)))  # a NaN is never the best
     row = {c: [df[c].iloc[b]] for c in ["sim", *meta["draw_columns"], *meta["gain_columns"]]}
     row.update(cost=[col[b]], status=["ok"], diverged_at=[-1])
     meta = dict(meta, exported_from=str(candidates), exported_objective=objective)

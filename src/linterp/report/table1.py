@@ -16,8 +16,8 @@ import numpy as np
 
 from .._files import atomic_path, ensure_writable_dir
 from ..errors import LinterpError
+from ..io.kinds import read_table
 from ..io.names import find_tune_files, tune_filename
-from ..io.results import read_tune
 from .convergence import convergence_section
 from .html import write_html
 from .plots import PAPER_MINIMA, cost_vs_roots, fig2
@@ -313,6 +313,12 @@ def _describe_source(path: Path, meta: dict) -> str:
     )
 
 
+def _read_montecarlo(path: Path) -> tuple:
+    """(DataFrame, metadata) of a whole Monte Carlo table (exactly its n rows)."""
+    table = read_table(path, ("montecarlo",), "results", exact_rows=True)
+    return table.df, table.meta
+
+
 def _read_paper_law(results: Path, stable: dict[int, Path]) -> dict[int, tuple]:
     """The ``tune_li_paper_p*`` table of every p with a stable table; a missing one is named."""
     pfiles = find_tune_files(results, "paper")
@@ -324,7 +330,7 @@ def _read_paper_law(results: Path, stable: dict[int, Path]) -> dict[int, tuple]:
             "leave the paper law out of the report",
             param="results",
         )
-    return {p: (pfiles[p], *read_tune(pfiles[p], exact_rows=True)) for p in stable}
+    return {p: (pfiles[p], *_read_montecarlo(pfiles[p])) for p in stable}
 
 
 def _figures(out: Path, frames: dict, metas: dict, paper_frames: dict) -> dict[str, str]:
@@ -371,7 +377,7 @@ def make_report(
         )
     frames, metas = {}, {}
     for p, f in files.items():
-        frames[p], metas[p] = read_tune(f, exact_rows=True)
+        frames[p], metas[p] = _read_montecarlo(f)
     paper = _read_paper_law(results, files) if paper_law else {}
     out = ensure_writable_dir(out)
     if (

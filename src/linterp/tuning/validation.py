@@ -15,8 +15,9 @@ import numpy as np
 from .._files import ensure_writable_dir
 from .._version import library_versions
 from ..errors import LinterpError
+from ..io.kinds import GAINS_KINDS, read_table
 from ..io.names import check_label
-from ..io.results import family_of, read_tune
+from ..io.results import family_of
 from ..scenario.config import config_from_dict
 from ..scenario.sets import VALIDATION_STREAM, load_scenario_set
 from .objectives import cost_column
@@ -26,26 +27,15 @@ from .statistics import validation_summary
 __all__ = ["validate_gains"]
 
 
-def _pick_row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
-    """The row of a gains file: ``sim`` N, or the best (robust objective, else tuning cost)."""
+def _pick_row(table, sim: int | None) -> tuple[int, str]:
+    """The row of a gains table: ``sim`` N, or the best by the table's own objective
+    (a candidates table's robust objective, else the tuning cost; never a NaN)."""
     if sim is not None:
-        hit = np.flatnonzero(df["sim"].to_numpy() == sim)
-        if hit.size != 1:
-            raise LinterpError(
-                f"sim {sim} is not a row of '{path}' (sims 0..{len(df) - 1})", param="sim"
-            )
-        return int(hit[0]), f"sim {sim}"
-    col = "objective" if "objective" in df.columns else "cost"
-    vals = df[col].to_numpy(dtype=float)
-    if "status" in df.columns:
-        vals = np.where(df["status"].to_numpy() == "ok", vals, np.inf)
-    if not np.isfinite(vals).any():
-        raise LinterpError(f"gains '{path}' has no feasible row to take as the best", param="gains")
-    b = int(np.argmin(vals))
-    return (
-        b,
-        f"best by {meta.get('objective', 'cost')} (sim {int(df['sim'].iloc[b])}, {col} {vals[b]:.4g})",
-    )
+        return table.row_of_sim(sim), f"sim {sim}"
+    b = table.best_row()
+    col = table.objective
+    sim_b, val = int(table.df["sim"].iloc[b]), float(table.costs()[b])
+    return b, f"best by {table.meta.get('objective', 'cost')} (sim {sim_b}, {col} {val:.4g})"
 
 
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
@@ -65,12 +55,13 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
             param="gains",
         )
     check_label(label or gains.stem, gains.stem)
-    df, meta = read_tune(gains)
+    table = read_table(gains, GAINS_KINDS, "gains")
+    df, meta = table.df, table.meta
     sset = load_scenario_set(scenario_set)
     controller, p = meta["controller"], int(meta["p"])
     fam = family_of(meta)
     cols = fam.draw_columns(p)
-    row, how = _pick_row(df, meta, gains, sim)
+    row, how = _pick_row(table, sim)
     draws = df[cols].to_numpy(dtype=float)[row : row + 1]
     cfg = config_from_dict(meta["config"])
     options = meta.get("antiwindup_options") or {}
