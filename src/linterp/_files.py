@@ -20,7 +20,13 @@ from pathlib import Path
 
 from .errors import LinterpError, WriteFailed
 
-__all__ = ["atomic_path", "ensure_writable_dir", "ensure_writable_file", "locked_dir"]
+__all__ = [
+    "atomic_path",
+    "ensure_writable_dir",
+    "ensure_writable_file",
+    "locked_dir",
+    "staged_dir",
+]
 
 
 def _probe(path: Path, what: str) -> os.stat_result | None:
@@ -151,3 +157,45 @@ def locked_dir(path: str | Path, what: str = "out", holder: str = "another linte
         yield Path(path)
     finally:
         os.close(fd)
+
+
+@contextlib.contextmanager
+def staged_dir(out: str | Path, what: str = "out"):
+    """One transaction for the several files of one command: yield a hidden staging
+    directory inside ``out``; on success every file in it is renamed into ``out`` (its
+    subdirectories kept), on any failure the staging directory is removed, and so is
+    ``out`` when this call created it and it is still empty. A full disk therefore
+    leaves either all the files or none of them."""
+    import shutil
+
+    out = Path(out)
+    created = _probe(out, what) is None
+    ensure_writable_dir(out, what)
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=".linterp-stage-", dir=out))
+    except OSError as exc:
+        raise WriteFailed(f"cannot write {what} '{out}': {exc.strerror}") from None
+    try:
+        yield stage
+        _commit(stage, out)
+    except BaseException as exc:
+        if created:
+            with contextlib.suppress(OSError):
+                shutil.rmtree(stage)
+                out.rmdir()  # only if nothing else appeared in it meanwhile
+        if isinstance(exc, OSError):
+            raise WriteFailed(f"cannot write {what} '{out}': {exc.strerror or exc}") from None
+        raise
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _commit(stage: Path, out: Path) -> None:
+    """Rename every file of ``stage`` to the same place under ``out`` (no data copied)."""
+    os.chmod(stage, 0o777 & ~_umask())
+    for src in sorted(stage.rglob("*")):
+        dst = out / src.relative_to(stage)
+        if src.is_dir():
+            dst.mkdir(exist_ok=True)
+        else:
+            os.replace(src, dst)

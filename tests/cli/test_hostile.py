@@ -151,6 +151,20 @@ def _kinds(w: Path, good: Path) -> None:
     rob = [*G, "--out", f"{w}/rob", "--scenario-set", "nominal", "--n-scenarios", "2"]
     r = runner.invoke(app, [a.replace("{W}", str(w)) for a in ["robust", "--p", "1", *FAST, *rob]])
     assert r.exit_code == 0, r.output
+    cand = pq.read_table(w / "rob" / "tune_nominal_li_p1_candidates.parquet")
+    for case, files in {
+        "not_json": {"validate_x.json": b"{not json"},
+        "no_parquet": {"validate_x.json": b'{"label": "x"}'},
+        "no_mean": {"tune_nominal_li_p1_candidates.parquet": cand.drop(["mean"])},
+    }.items():
+        r = w / "res" / f"robust_{case}"
+        (r / "robust").mkdir(parents=True)
+        shutil.copy(good, r / "tune_li_lsq_p1.parquet")
+        for name, body in files.items():
+            if isinstance(body, bytes):
+                (r / "robust" / name).write_bytes(body)
+            else:
+                pq.write_table(body, r / "robust" / name)
 
 
 @pytest.fixture(scope="module")
@@ -616,6 +630,9 @@ CASES = {
     "kinds-simulate-sim-not-a-row": ([*SG, f"{K}/sims_10.parquet", "--sim", "1"], "10..13"),
     "kinds-simulate-gains-and-p": ([*SG, GOOD, "--p", "2"], "--p"),
     "kinds-simulate-gains-and-roots": ([*SG, GOOD, "--roots", "0.9,0.9"], "--roots"),
+    "kinds-report-robust-json-not-json": ([*RP, "{W}/res/robust_not_json"], "validate_x.json"),
+    "kinds-report-robust-json-alone": ([*RP, "{W}/res/robust_no_parquet"], "validate_x.parquet"),
+    "kinds-report-robust-no-mean": ([*RP, "{W}/res/robust_no_mean"], "mean"),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

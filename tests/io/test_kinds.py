@@ -135,3 +135,16 @@ def test_history_without_budget_is_refused(made, tmp_path):
     pq.write_table(t.replace_schema_metadata({META_KEY: json.dumps(meta)}), f)
     with pytest.raises(LinterpError, match="'budget'"):
         read_table(f)
+
+
+def test_a_report_of_a_table_whose_every_run_diverged_is_written_whole(made, tmp_path):
+    t = pq.read_table(made["montecarlo"])
+    for name, values in (("cost", [np.inf] * 4), ("status", ["diverged"] * 4)):
+        i = t.column_names.index(name)
+        t = t.set_column(i, name, pa.array(values, t.schema.field(name).type))
+    (tmp_path / "res").mkdir()
+    pq.write_table(t, tmp_path / "res" / "tune_li_lsq_p1.parquet")
+    out = tmp_path / "rep"
+    _ok(["report", "--results", tmp_path / "res", "--out", out, "--no-paper-law"])
+    assert {"report.md", "fig2.png", "cost_vs_roots.png"} <= {f.name for f in out.iterdir()}
+    assert not [f for f in out.iterdir() if f.name.startswith(".")]  # no staging left

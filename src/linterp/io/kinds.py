@@ -197,11 +197,30 @@ def read_table(path, accept=tuple(KINDS), what: str = "results", exact_rows: boo
         wanted = ", ".join(KINDS[k].what.split(" (")[0] for k in accept)
         raise LinterpError(f"{what} '{path}' is {kind.what}; give {wanted}", param=what)
     df = table.to_pandas()
+    if kind.name in _PLAIN_COLUMNS:
+        _check_plain(path, df, _PLAIN_COLUMNS[kind.name])
     if kind.run:
         _check_run_meta(path, meta, kind)
         _check_columns(path, df, meta, kind, exact_rows)
         _check_values(path, df, meta, kind)
     return Table(path, kind, df, meta)
+
+
+# the numeric columns of the kinds that carry no run identity in their metadata
+_PLAIN_COLUMNS = {
+    "validation": ("scenario", "cost_reach", "cost_whole", "iae", "diverged_at"),
+    "run": ("t", "x", "y", "theta", "x_ref", "y_ref", "V", "W"),
+}
+
+
+def _check_plain(path: Path, df, columns) -> None:
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise LinterpError(f"results file '{path}' lacks column(s) {', '.join(missing)}")
+    if len(df) == 0:
+        raise LinterpError(f"results file '{path}' has 0 rows")
+    for c in columns:
+        _numeric(path, df, c, finite=False)
 
 
 def _check_run_meta(path: Path, meta: dict, kind: Kind) -> None:

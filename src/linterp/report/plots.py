@@ -165,11 +165,12 @@ def cost_vs_roots(frames: dict, path: str | Path, scenario: str, edge: float) ->
         xv = df["k"].to_numpy(float) if xcol else df[[f"r{i + 1}" for i in range(p + 1)]].max(
             axis=1).to_numpy(float)  # fmt: skip
         ax.plot(xv[ok], cost[ok], ".", ms=2.5, color="tab:blue", label=f"runs ({ok.sum()})")
-        b = int(np.argmin(np.where(ok, cost, np.inf)))
-        ax.plot(xv[b], cost[b], "*", ms=12, color="tab:orange", mec="k", zorder=3,
-                label=f"min {cost[b]:.3g} at {xv[b]:.3f}")  # fmt: skip
+        if ok.any():  # a table whose every run diverged has no minimum and no log axis
+            b = int(np.argmin(np.where(ok, cost, np.inf)))
+            ax.plot(xv[b], cost[b], "*", ms=12, color="tab:orange", mec="k", zorder=3,
+                    label=f"min {cost[b]:.3g} at {xv[b]:.3f}")  # fmt: skip
+            ax.set_yscale("log")
         ax.axvline(edge, color="0.3", ls="--", lw=1, label=f"interval edge a = {edge:g}")
-        ax.set_yscale("log")
         ax.set_xlabel("k (= r1)" if p == 0 else f"largest root max(r1..r{p + 1})")
         ax.set_ylabel(r"$C^{\Phi}$ [m²] (log)")
         title = f"p = {p}" + (f"; {(~ok).sum()} diverged, not shown" if (~ok).any() else "")

@@ -83,14 +83,23 @@ def tuning_rows(directory: str | Path) -> list[dict]:
     return rows
 
 
+def _validation_summary(path: Path) -> dict:
+    """A ``validate_*.json`` summary, refused in one line if it is not one."""
+    try:
+        s = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise LinterpError(f"validation summary '{path}' cannot be read: {exc}") from None
+    if not isinstance(s, dict) or not isinstance(s.get("label"), str):
+        raise LinterpError(f"validation summary '{path}' is not an object with a label")
+    return s
+
+
 def validation_rows(directory: str | Path) -> dict[str, dict]:
     """{label: summary} of every validate_*.json, with whole-run and IAE medians added."""
-    import pandas as pd
-
     out = {}
     for f in sorted(Path(directory).glob(validation_glob())):
-        s = json.loads(f.read_text())
-        table = pd.read_parquet(f.with_suffix(".parquet"))
+        s = _validation_summary(f)
+        table = read_table(f.with_suffix(".parquet"), ("validation",), "directory").df
         for col in ("cost_whole", "iae"):
             v = table[col].to_numpy(dtype=float)
             s[f"{col}_median"] = float(np.quantile(v, 0.5, method="higher"))

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._files import atomic_path, ensure_writable_dir
+from .._files import atomic_path, staged_dir
 from ..errors import LinterpError
 from ..io.kinds import read_table
 from ..io.names import find_tune_files, tune_filename
@@ -379,7 +379,13 @@ def make_report(
     for p, f in files.items():
         frames[p], metas[p] = _read_montecarlo(f)
     paper = _read_paper_law(results, files) if paper_law else {}
-    out = ensure_writable_dir(out)
+    with staged_dir(out) as stage:  # every file of the report, or none of them
+        _write_report(results, stage, files, frames, metas, paper, robust, log)
+    return Path(out) / "report.md"
+
+
+def _write_report(results, out, files, frames, metas, paper, robust, log) -> Path:
+    """The figures, ``report.md`` and ``report.html`` of :func:`make_report` in ``out``."""
     if (
         len({m["seed"] for m in metas.values()}) > 1
         or len({m["v_law"] for m in metas.values()}) > 1
