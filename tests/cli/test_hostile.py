@@ -145,6 +145,10 @@ def _kinds(w: Path, good: Path) -> None:
     put("dup_sims.parquet", col("sim", [0, 0, 1, 2]))
     put("sims_10.parquet", col("sim", [10, 11, 12, 13]))
     put("diverged_finite.parquet", col("status", ["diverged", "ok", "ok", "ok"]))
+    put("nan_root.parquet", col("r1", [float("nan"), *table.column("r1").to_pylist()[1:]]))
+    put("gains_lie.parquet", col("K1", [v * 1.01 for v in table.column("K1").to_pylist()]))
+    (w / "userdir").mkdir()
+    (w / "userdir" / "README.md").write_text("the user's own notes\n")
     for case in ("nan_cost", "neg_cost", "nan_gain", "dup_sims", "diverged_finite"):
         (w / "res" / f"k_{case}").mkdir()
         shutil.copy(d / f"{case}.parquet", w / "res" / f"k_{case}" / "tune_li_lsq_p1.parquet")
@@ -633,6 +637,35 @@ CASES = {
     "kinds-report-robust-json-not-json": ([*RP, "{W}/res/robust_not_json"], "validate_x.json"),
     "kinds-report-robust-json-alone": ([*RP, "{W}/res/robust_no_parquet"], "validate_x.parquet"),
     "kinds-report-robust-no-mean": ([*RP, "{W}/res/robust_no_mean"], "mean"),
+    # ---- export: wrong answers accepted with exit 0 (item 9), data lost (item 7) --------
+    "export-nan-root": ([*X, "--from", f"{K}/nan_root.parquet", "--lang", "json"], "r1"),
+    "export-negative-cost": ([*X, "--from", f"{K}/neg_cost.parquet", "--lang", "json"], "neg"),
+    "export-duplicated-sims": ([*X, "--from", f"{K}/dup_sims.parquet"], "more than once"),
+    "export-sim-nan-cost": ([*X, "--from", f"{K}/nan_cost.parquet", "--sim", "0"], "NaN"),
+    "export-gains-not-of-roots": ([*X, "--from", f"{K}/gains_lie.parquet"], "roots give"),
+    "simulate-gains-not-of-roots": ([*SG, f"{K}/gains_lie.parquet"], "roots give"),
+    "export-precision-json": (
+        [*X, "--from", GOOD, "--lang", "json", "--precision", "float"],
+        "--precision",
+    ),
+    "export-node-name-bad": (
+        [*X, "--from", GOOD, "--lang", "yaml", "--node-name", "/ns//node"],
+        "--node-name",
+    ),
+    "export-node-name-not-yaml": ([*X, "--from", GOOD, "--node-name", "n"], "--node-name"),
+    "export-lang-flag": ([*X, "--from", GOOD, "--lang", "rust"], "--lang"),
+    "export-out-not-empty": (
+        ["export", "--from", GOOD, "--out", "{W}/userdir", "--lang", "json"],
+        "--overwrite",
+    ),
+    "robust-max-saturated-share-nan": (
+        [*R, *FAST, "--max-saturated-share", "nan"],
+        "--max-saturated-share",
+    ),
+    "robust-max-saturated-share-negative": (
+        [*R, *FAST, "--max-saturated-share", "-1"],
+        "--max-saturated-share",
+    ),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

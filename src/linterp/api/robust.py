@@ -52,6 +52,7 @@ def robust_tune(
     from ..tuning.robust_tune import run_robust
 
     ps = ps_of(p)
+    _check_share(max_saturated_share)
     cfg = config_of(config, sets, root_box(roots))
     sset, obj, options = _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios,
                                       backend)  # fmt: skip
@@ -71,6 +72,20 @@ def robust_tune(
         if on_result is not None:
             on_result(runs[-1])
     return runs
+
+
+def _check_share(share) -> None:
+    """``max_saturated_share`` is a share of the samples: a number in [0, 1] (NaN fails
+    the range test), or None."""
+    from ..errors import LinterpError
+
+    if share is None:
+        return
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
+        raise LinterpError(
+            f"max_saturated_share must be a number in [0, 1]; got {share!r}",
+            param="max_saturated_share",
+        )
 
 
 def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Path]:

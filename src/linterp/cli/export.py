@@ -71,7 +71,7 @@ def export(
     best: BestOpt = False,
     sim: Annotated[int | None, typer.Option(help="Export this simulation of the table.")] = None,
     lang: LangOpt = "c",
-    precision: Annotated[str, typer.Option(help="double | float (C only).")] = "double",
+    precision: Annotated[str | None, typer.Option(help="double (default) | float; C only.")] = None,
     antiwindup: AwOpt = None,
     limits: LimitsOpt = None,
     clamp: Annotated[float | None, typer.Option(help="Bound of antiwindup=clamp (m, rad).")] = None,
@@ -79,13 +79,17 @@ def export(
     saturate_output: SatOpt = False,
     node_name: NodeOpt = None,
     check: CheckOpt = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Write into a --out that holds other files.")
+    ] = False,
 ):
     """Export a tuned controller: C99 code with golden vectors, or its gains alone."""
     from linterp.export.api import export as run
 
     res, proc = run(table=from_, out=out, sim=sim, best=best, lang=lang, precision=precision,
                     antiwindup=antiwindup, limits=_limits(limits), clamp=clamp, gate=gate,
-                    saturate_output=saturate_output, node_name=node_name, check=check)  # fmt: skip
+                    saturate_output=saturate_output, node_name=node_name, check=check,
+                    overwrite=overwrite)  # fmt: skip
     typer.echo(_summary(res))
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)

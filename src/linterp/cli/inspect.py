@@ -146,7 +146,8 @@ def _row(path: Path, cost) -> str:
     import numpy as np
 
     fin = cost[np.isfinite(cost)]
-    q1, med, q3 = np.percentile(cost, [25, 50, 75]) if cost.size else (np.nan,) * 3
+    with np.errstate(invalid="ignore"):  # all +inf: inf - inf inside the interpolation
+        q1, med, q3 = np.percentile(cost, [25, 50, 75]) if cost.size else (np.nan,) * 3
     best = f"{fin.min():.4g}" if fin.size else "inf"
     return (
         f"  {path.name:<30} n={cost.size:<6} diverged={cost.size - fin.size:<5} "

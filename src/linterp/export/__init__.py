@@ -75,11 +75,39 @@ def write_atomic(target: Path, content: str | bytes, mode: int) -> Path:
     return target
 
 
-def _check(lang: str, precision: str) -> None:
+def _check(lang: str, precision: str | None) -> str:
+    """The precision of the export (double unless given); refused for a parameter file."""
     if lang not in LANGS:
-        raise LinterpError(f"lang must be one of {', '.join(LANGS)}; got {lang!r}")
+        raise LinterpError(f"lang must be one of {', '.join(LANGS)}; got {lang!r}", param="lang")
+    if precision is not None and lang != "c":
+        raise LinterpError(
+            f"precision applies to lang c only (a parameter file holds doubles); got lang {lang}",
+            param="precision",
+        )
+    precision = precision or "double"
     if precision not in PRECISIONS:
-        raise LinterpError(f"precision must be one of {', '.join(PRECISIONS)}; got {precision!r}")
+        raise LinterpError(
+            f"precision must be one of {', '.join(PRECISIONS)}; got {precision!r}",
+            param="precision",
+        )
+    return precision
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    """A non-empty output directory is someone's: refused unless ``overwrite``."""
+    from linterp._files import ensure_writable_file
+
+    if out.is_dir():
+        if not overwrite and any(out.iterdir()):
+            raise LinterpError(
+                f"out '{out}' is not empty; pass `overwrite` to write the export's files "
+                "into it (its other files are kept)",
+                param="out",
+            )
+    elif out.exists():
+        raise LinterpError(f"out '{out}' exists and is not a directory", param="out")
+    else:
+        ensure_writable_file(out, "out")  # its parent must exist and be writable
 
 
 def render(spec, lang: str, precision: str = "double", node_name: str | None = None):
@@ -113,9 +141,10 @@ def export_controller(
     sim: int | None = None,
     best: bool | None = None,
     lang: str = "c",
-    precision: str = "double",
+    precision: str | None = None,
     options: dict | None = None,
     node_name: str | None = None,
+    overwrite: bool = True,
 ) -> ExportResult:
     """Export row ``sim`` (default: the minimum-cost row) of a tuning table.
 
@@ -126,22 +155,30 @@ def export_controller(
     sim, best : the row: ``sim=N`` for that simulation, else (``best`` None or True) the
         minimum-cost one; ``sim`` with ``best=True`` is an error.
     lang : "c" (code, golden vectors, test, Makefile, README) or "json" | "toml" | "yaml".
-    precision : "double" or "float" (C only).
+    precision : "double" (the default) or "float"; C only.
     options : anti-windup keywords of LinearInterpolation to bake in (li only): antiwindup,
         limits, clamp, gate, saturate_output. Default none: the tuned controller itself.
     node_name : ROS 2 node name of the YAML file (default: the file stem).
+    overwrite : write into a directory that already holds files (only the export's own
+        files are replaced); False refuses a non-empty ``out_dir`` (``linterp export``
+        without ``--overwrite``).
     """
-    from linterp._files import ensure_writable_dir
+    from linterp._files import staged_dir
     from linterp.export.spec import load_spec
 
-    _check(lang, precision)
+    precision = _check(lang, precision)
     if node_name is not None and lang != "yaml":
-        raise LinterpError(f"node_name applies to lang='yaml' only; got lang={lang!r}")
+        raise LinterpError(
+            f"node_name applies to lang='yaml' only; got lang={lang!r}", param="node_name"
+        )
     spec = load_spec(table_path, sim=sim, best=best, options=options)
+    _check_out(Path(out_dir), overwrite)
     files, golden = render(spec, lang, precision, node_name)
-    d = ensure_writable_dir(out_dir, "--out")
     mode = 0o666 & ~_umask()
-    written = tuple(write_atomic(d / name, text, mode) for name, text in files.items())
+    with staged_dir(out_dir, "out") as stage:  # all the files, or none of them
+        for name, text in files.items():
+            write_atomic(stage / name, text, mode)
+    written = tuple(Path(out_dir) / name for name in files)
     return ExportResult(
         spec=spec, lang=lang, precision=precision, files=written, golden=golden,
         warnings=export_warnings(spec, lang, precision),

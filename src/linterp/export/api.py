@@ -16,7 +16,7 @@ def export(
     sim: int | None = None,
     best: bool = False,
     lang: str = "c",
-    precision: str = "double",
+    precision: str | None = None,
     antiwindup: str | None = None,
     limits: tuple[float, float] | None = None,
     clamp: float | None = None,
@@ -24,6 +24,7 @@ def export(
     saturate_output: bool = False,
     node_name: str | None = None,
     check: bool = False,
+    overwrite: bool = False,
 ):
     """Export row ``sim`` (default the best) of a tuning table: C99 code with golden
     vectors (``lang="c"``), or its gains alone (json, toml, yaml); the anti-windup
@@ -37,7 +38,8 @@ def export(
     options = {"antiwindup": antiwindup, "limits": limits, "clamp": clamp, "gate": gate,
                "saturate_output": saturate_output}  # fmt: skip
     res = export_controller(table, out_dir=out, sim=sim, best=True if best else None, lang=lang,
-                            precision=precision, options=options, node_name=node_name)  # fmt: skip
+                            precision=precision, options=options, node_name=node_name,
+                            overwrite=overwrite)  # fmt: skip
     proc = None
     if check:
         from .native import run_golden_test

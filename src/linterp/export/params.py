@@ -10,6 +10,7 @@ as doubles.
 from __future__ import annotations
 
 import json
+import math
 import re
 
 from linterp.errors import LinterpError
@@ -26,6 +27,7 @@ __all__ = [
 
 PARAM_LANGS = ("json", "toml", "yaml")
 _KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_QUALIFIED = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+$")
 
 
 def describe_settings(spec) -> str:
@@ -59,15 +61,53 @@ def parameters(spec, version: str) -> dict:
         # the stand-still hold: fraction η of the reference's largest step, δ in m
         if spec.hold is not None:
             out |= {"hold": spec.hold, "hold_delta": spec.hold_delta}
-        out["roots"] = [float(v) for v in spec.draws.values()]
+        out |= _roots(spec.draws)
     out |= {k: float(v) for k, v in spec.gains.items()}
     out |= {"source": spec.source, "sim": spec.sim, "cost": spec.cost}
     out |= {"table_linterp_version": spec.version, "linterp_version": version}
+    return out | units(out)
+
+
+def _roots(draws: dict) -> dict:
+    """The roots of eq. (22): ``roots`` when all are real; with a complex-conjugate pair
+    ρe^{±iφ}, the real ones as ``roots`` and the pair as ``pair_rho``, ``pair_phi``."""
+    real = [float(v) for k, v in draws.items() if k[:1] == "r" and k[1:].isdigit()]
+    out: dict = {"roots": real}
+    if "rho" in draws:
+        out |= {"pair_rho": float(draws["rho"]), "pair_phi": float(draws["phi"])}
     return out
 
 
+# the unit of every parameter that has one (SI); a name absent here is dimensionless
+_UNITS = {"Ts": "s", "hold_delta": "m", "limits": "m/s, rad/s", "pair_phi": "rad",
+          "cost": "m^2", "k_p": "1/s", "k_a": "1/s", "K_x": "1/s", "K_y": "1/m^2",
+          "K_theta": "1/m", "clamp": "rad", "gate": "m"}  # fmt: skip
+
+
+def units(params: dict) -> dict:
+    """``{name}_unit`` for every parameter with a unit: Ts in s, K_j in s^-j (the j-th
+    integrator sums j times per Ts), the limits in m/s and rad/s, δ in m."""
+    out = {}
+    for k in params:
+        if k in _UNITS:
+            out[f"{k}_unit"] = _UNITS[k]
+        elif k[:1] == "K" and k[1:].isdigit():
+            out[f"{k}_unit"] = f"s^-{k[1:]}"
+    return out
+
+
+def _strict(v):
+    """NaN and infinities as null: strict JSON parsers refuse NaN and Infinity."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list):
+        return [_strict(x) for x in v]
+    return v
+
+
 def to_json(params: dict) -> str:
-    return json.dumps(params, indent=2) + "\n"
+    """Strict JSON (RFC 8259): a non-finite number is written as null."""
+    return json.dumps({k: _strict(v) for k, v in params.items()}, indent=2, allow_nan=False) + "\n"
 
 
 def _scalar(v, yaml: bool) -> str:
@@ -103,9 +143,19 @@ def to_yaml(params: dict, node_name: str) -> str:
 
 
 def check_node_name(node_name: str) -> str:
-    """ROS 2 node names: letters, digits and underscores, not starting with a digit."""
-    if not isinstance(node_name, str) or not _KEY.match(node_name):
+    """The key of a ROS 2 parameter file: a node name (letters, digits and underscores,
+    not starting with a digit), optionally under namespaces (``/ns/node``), or a
+    wildcard: ``/**`` (every node) or ``/**/node``."""
+    ok = isinstance(node_name, str) and (
+        _KEY.match(node_name)
+        or _QUALIFIED.match(node_name)
+        or node_name == "/**"
+        or (node_name.startswith("/**/") and _KEY.match(node_name[4:]))
+    )
+    if not ok:
         raise LinterpError(
-            f"node_name must be letters, digits and '_', not starting with a digit; got {node_name!r}"
+            "node_name must be letters, digits and '_', not starting with a digit (a ROS 2 "
+            f"node name), under namespaces as /ns/node, or /** or /**/node; got {node_name!r}",
+            param="node_name",
         )
     return node_name

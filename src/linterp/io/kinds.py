@@ -363,10 +363,33 @@ def _check_values(path: Path, df, meta: dict, kind: Kind) -> None:
     drawn = fam.draw_columns(meta["p"]) if kind.name != "matrix" else []
     for c in [*drawn, *_gain_names(meta, fam)]:
         _numeric(path, df, c, finite=True)
+    if fam.name == "li" and drawn:
+        _check_gains_of_roots(path, df, meta, fam)
     if kind.objective == "cost":
         _check_costs(path, df)
     elif kind.name == "candidates":  # an infeasible candidate's objective is +inf, not NaN
         _numeric(path, df, "objective", finite=False)
+
+
+def _check_gains_of_roots(path: Path, df, meta: dict, fam) -> None:
+    """The stored k, K_j are those of the stored roots (eqs. 26-27): ``simulate`` rebuilds
+    the controller from the roots and ``export`` writes the gains, so a table where the
+    two disagree would make the two commands disagree about the same row."""
+    p = meta["p"]
+    draws = df[fam.draw_columns(p)].to_numpy(dtype=float)
+    ctrl = fam.build(draws, p, float(meta["config"]["simulation"]["Ts"]), {})
+    want = {"k": np.asarray(ctrl.k, float)} | {
+        f"K{j + 1}": np.asarray(ctrl.K, float)[:, j] for j in range(p)
+    }
+    for name, value in want.items():
+        stored = df[name].to_numpy(dtype=float)
+        bad = np.flatnonzero(~np.isclose(stored, value, rtol=1e-9, atol=1e-12))
+        if bad.size:
+            i = int(bad[0])
+            raise LinterpError(
+                f"results file '{path}': row {i} stores {name} = {stored[i]:.10g}, but its "
+                f"roots give {value[i]:.10g} (eqs. 26-27)"
+            )
 
 
 def _check_costs(path: Path, df) -> None:

@@ -67,6 +67,7 @@ __all__ = [
     "completed_table_matches",
     "describe_table",
     "write_validation",
+    "strict_json",
 ]
 
 META_KEY = b"linterp"
@@ -482,6 +483,18 @@ def check_new_files(paths, *, overwrite: bool) -> None:
             )
 
 
+def strict_json(value):
+    """``value`` with every non-finite float as None: strict JSON (RFC 8259) has no NaN or
+    Infinity. In a validation summary a null cost is +inf, a run that diverged."""
+    if isinstance(value, float | np.floating) and not np.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def write_validation(summary: dict, table, out: str | Path) -> Path:
     """``validate_{label}.parquet`` (per scenario) and ``.json`` (summary) in ``out``;
     returns the JSON path."""
@@ -490,5 +503,6 @@ def write_validation(summary: dict, table, out: str | Path) -> Path:
     write_frame(table, summary, out_dir / f"{stem}.parquet")
     target = out_dir / f"{stem}.json"
     with atomic_path(target) as tmp:
-        tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        tmp.write_text(json.dumps(strict_json(summary), indent=2, sort_keys=True,
+                                  allow_nan=False) + "\n")  # fmt: skip
     return target

@@ -91,7 +91,14 @@ def _validation_summary(path: Path) -> dict:
         raise LinterpError(f"validation summary '{path}' cannot be read: {exc}") from None
     if not isinstance(s, dict) or not isinstance(s.get("label"), str):
         raise LinterpError(f"validation summary '{path}' is not an object with a label")
+    for key in _INF_KEYS:  # strict JSON writes a diverged run's +inf cost as null
+        if key in s and s[key] is None:
+            s[key] = float("inf")
     return s
+
+
+# the summary's costs that are +inf when runs diverged (tuning.statistics.validation_summary)
+_INF_KEYS = ("median", "p95", "max", "mean_finite")
 
 
 def validation_rows(directory: str | Path) -> dict[str, dict]:
