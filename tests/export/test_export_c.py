@@ -53,8 +53,8 @@ def tables(tmp_path_factory):
 def _judged(stdout: str) -> list[tuple[float, float]]:
     """(rel V, rel W) of the judged comparisons printed by test_golden."""
     out = []
-    for line in stdout.splitlines():
-        if line.rstrip().endswith((" ok", " FAIL")):
+    for line in stdout.splitlines():  # the V, W lines (the state lines are judged apart)
+        if line.rstrip().endswith((" ok", " FAIL")) and "max|dV|" in line:
             rel = re.findall(r"\(([0-9.e+-]+) of max", line)
             out.append((float(rel[0]), float(rel[1])))
     return out
@@ -67,9 +67,13 @@ def test_golden_replay_within_tolerance(tables, case, precision, tmp_path):
     proc = run_golden_test(tmp_path, res.spec, precision)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     judged = _judged(proc.stdout)
-    assert len(judged) == (2 if precision == "double" else 1)
-    assert all(v <= TOLERANCE[precision] and w <= TOLERANCE[precision] for v, w in judged)
+    assert len(judged) == 2  # float: one step on float inputs, and the free run (loose)
+    bounds = [TOLERANCE[precision]] * 2 if precision == "double" else [TOLERANCE["float"],
+                                                                      TOLERANCE["free"]]  # fmt: skip
+    assert all(v <= b and w <= b for (v, w), b in zip(judged, bounds, strict=True))
     assert f"{res.golden.n_steps} steps" in proc.stdout
+    state = [ln for ln in proc.stdout.splitlines() if "stored state" in ln and ln.endswith(" ok")]
+    assert len(state) == 1  # one step: the memory each step stores is the recorded next
 
 
 def _closed_loop(spec, directory: Path, precision: str, tmp_path: Path):

@@ -128,7 +128,7 @@ def render(spec, lang: str, precision: str = "double", node_name: str | None = N
     from linterp.export.readme import readme
 
     golden = golden_trace(spec)
-    files = generate_c(spec, precision, __version__)
+    files = generate_c(spec, precision, __version__, golden.n_steps)
     files["golden.csv"] = golden.to_csv()
     files["README.md"] = readme(spec, precision, __version__, golden, TOLERANCE)
     return files, golden

@@ -27,7 +27,10 @@ __all__ = [
 
 PRECISIONS = ("double", "float")
 # bound of max|ΔV|/max|V| and max|ΔW|/max|W| in test_golden
-TOLERANCE = {"double": 1e-12, "float": 1e-4}
+# of the largest |V|, |W| (and of each state column): double, float one step, the float
+# free run (open loop, its integrators drift: 2.2e-3 and 7.1e-2 of max|W| for the Table 1
+# p = 1 and p = 2 rows) and the float one-step state
+TOLERANCE = {"double": 1e-12, "float": 1e-4, "free": 0.5, "state": 1e-3}
 # the files of linterp.native.source_dir() an export copies, per family (.c last)
 COPIED = {
     "li": ("lt_real.h", "linterp_li.h", "linterp_li.c"),
@@ -169,12 +172,15 @@ def params_header(spec, precision: str, version: str) -> str:
     return "".join(out)
 
 
-def generate_c(spec, precision: str, version: str) -> dict[str, str | bytes]:
+def generate_c(
+    spec, precision: str, version: str, rows: int | None = None
+) -> dict[str, str | bytes]:
     """{file name: content} of a C export: the copied controller (bytes, unchanged), its
-    parameters, its golden test and benchmark, and the Makefile."""
+    parameters, its golden test (of a golden.csv of exactly ``rows`` rows; None: any
+    number) and benchmark, and the Makefile."""
     files: dict[str, str | bytes] = dict(copied_sources(spec.kind))
     files[PARAMS_HEADER] = params_header(spec, precision, version)
-    files["test_golden.c"] = test_golden_c(spec.kind, spec.p, TOLERANCE)
+    files["test_golden.c"] = test_golden_c(spec.kind, spec.p, TOLERANCE, rows)
     files["bench.c"] = bench_c(spec.kind, spec.p)
     files["Makefile"] = makefile(COPIED[spec.kind], build_flags(spec, precision), precision)
     return files

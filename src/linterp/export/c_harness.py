@@ -34,6 +34,12 @@ static void ctrl_set(ctrl_state *s, const double *v)
 {
     li_init(s, R(ST0));
 {set_u}}
+
+/* the memory a step stored, in the order of the state columns */
+static void ctrl_get(const ctrl_state *s, double *out)
+{
+    out[0] = (double)s->theta_ref;
+{get_u}}
 """,
     "vfo": """\
 typedef lt_real ctrl_state; /* theta_a */
@@ -52,6 +58,11 @@ static void ctrl_step(ctrl_state *s, const double *v, lt_real *V, lt_real *W)
 static void ctrl_set(ctrl_state *s, const double *v)
 {
     *s = R(ST0);
+}
+
+static void ctrl_get(const ctrl_state *s, double *out)
+{
+    out[0] = (double)*s;
 }
 """,
     "kanayama": """\
@@ -72,12 +83,22 @@ static void ctrl_set(ctrl_state *s, const double *v)
 {
     *s = R(ST0);
 }
+
+static void ctrl_get(const ctrl_state *s, double *out)
+{
+    out[0] = (double)*s;
+}
 """,
 }
 SET_U = """\
     for (int j = 0; j < {p}; ++j)
         for (int c = 0; c < 3; ++c)
             s->U[j][c] = R(ST0 + 1 + 3 * j + c);
+"""
+GET_U = """\
+    for (int j = 0; j < {p}; ++j)
+        for (int c = 0; c < 3; ++c)
+            out[1 + 3 * j + c] = (double)s->U[j][c];
 """
 
 READER = """\
@@ -96,11 +117,11 @@ READER = """\
 
 /* the columns of golden.csv this program reads, in this order; ST0.. are the memory
    (state) that step n starts from */
-enum { X, Y, THETA, X_REF, Y_REF, X_REF_NEXT, Y_REF_NEXT, DX_REF, DY_REF, DDX_REF, DDY_REF,
-       V_PY, W_PY, V_F32, W_F32, {st_enum}NCOL };
+enum { N, X, Y, THETA, X_REF, Y_REF, X_REF_NEXT, Y_REF_NEXT, DX_REF, DY_REF, DDX_REF,
+       DDY_REF, V_PY, W_PY, V_F32, W_F32, {st_enum}NCOL };
 static const char *const NAMES[NCOL] = {
-    "x", "y", "theta", "x_ref", "y_ref", "x_ref_next", "y_ref_next", "dx_ref", "dy_ref",
-    "ddx_ref", "ddy_ref", "V", "W", "V_f32", "W_f32",
+    "n", "x", "y", "theta", "x_ref", "y_ref", "x_ref_next", "y_ref_next", "dx_ref",
+    "dy_ref", "ddx_ref", "ddy_ref", "V", "W", "V_f32", "W_f32",
     {st_names}};
 
 /* an input as the controller receives it: the double of the file, cast to lt_real */
@@ -144,33 +165,50 @@ static int find_columns(char *header, int *pos)
     return 0;
 }
 
-/* The NCOL values of one data line; 0 on success. */
+/* The NCOL values of one data line, each field a whole number; 0 on success. */
 static int read_row(char *line, const int *pos, double *v)
 {
-    char *f[64];
+    char *f[64], *end;
     int n = split(line, f, 64), i;
     for (i = 0; i < NCOL; ++i) {
         if (pos[i] >= n) {
             return 1;
         }
-        v[i] = strtod(f[pos[i]], NULL);
+        v[i] = strtod(f[pos[i]], &end);
+        if (end == f[pos[i]] || end[strspn(end, " \\r\\n")] != '\\0') {
+            return 1; /* empty, or not a number up to the field's end */
+        }
     }
     return 0;
 }
 """
 
 TEST_MAIN = """
-/* bound of max|dV| / max|V| and of max|dW| / max|W| */
+/* bound of max|dV| / max|V| and of max|dW| / max|W|; the float free run (no recorded
+   memory to start from: its integrators drift open loop) is held to the loose FREE_TOL,
+   and each stored state column to STATE_TOL of its largest value (in float, the inputs'
+   rounding, about 6e-8 of |x|, enters U_1 through e = x_ref - x) */
 #ifdef LINTERP_FLOAT
 #define TOL {tol_float}
+#define FREE_TOL {tol_free}
+#define STATE_TOL {tol_state}
 #else
 #define TOL {tol_double}
+#define FREE_TOL {tol_double}
+#define STATE_TOL {tol_double}
 #endif
+#define ROWS {rows} /* the rows this export wrote, n = 0 .. ROWS - 1 (-1: any) */
+#define NST (NCOL - ST0)
 
 /* largest |C - Python| and largest |Python| of V and W over the trace */
 typedef struct {
     double dV, dW, aV, aW;
 } deviation;
+
+/* largest |stored - recorded| and largest |recorded| of each state column */
+typedef struct {
+    double d[NST], a[NST];
+} state_deviation;
 
 static void update(deviation *d, double V, double W, double V_py, double W_py)
 {
@@ -180,66 +218,109 @@ static void update(deviation *d, double V, double W, double V_py, double W_py)
     d->aW = fmax(d->aW, fabs(W_py));
 }
 
+/* the memory step n - 1 stored against the one recorded for step n, as lt_real holds it */
+static void update_state(state_deviation *d, const double *stored, const double *v)
+{
+    for (int i = 0; i < NST; ++i) {
+        const double want = (double)(lt_real)v[ST0 + i];
+        d->d[i] = fmax(d->d[i], fabs(stored[i] - want));
+        d->a[i] = fmax(d->a[i], fabs(want));
+    }
+}
+
 static double rel(double dmax, double amax)
 {
     return amax > 0.0 ? dmax / amax : dmax;
 }
 
-/* print one comparison; returns 1 when it is within TOL */
-static int report(const char *what, const deviation *d, int judged)
+/* print one comparison; returns 1 when it is within tol */
+static int report(const char *what, const deviation *d, int judged, double tol)
 {
-    const int ok = rel(d->dV, d->aV) <= TOL && rel(d->dW, d->aW) <= TOL;
+    const int ok = rel(d->dV, d->aV) <= tol && rel(d->dW, d->aW) <= tol;
     printf("  %-44s max|dV| %.3e m/s (%.2e of max|V|), max|dW| %.3e rad/s (%.2e of max|W|)%s\\n",
            what, d->dV, rel(d->dV, d->aV), d->dW, rel(d->dW, d->aW),
            judged ? (ok ? "  ok" : "  FAIL") : "  (reported)");
     return ok || !judged;
 }
 
+/* print the worst state column; returns 1 when every column is within tol */
+static int report_state(const char *what, const state_deviation *d, int judged, double tol)
+{
+    int worst = 0, ok = 1;
+    for (int i = 0; i < NST; ++i) {
+        ok &= rel(d->d[i], d->a[i]) <= tol;
+        if (rel(d->d[i], d->a[i]) > rel(d->d[worst], d->a[worst])) {
+            worst = i;
+        }
+    }
+    printf("  %-44s worst %s: max|d| %.3e (%.2e of its max)%s\\n", what, NAMES[ST0 + worst],
+           d->d[worst], rel(d->d[worst], d->a[worst]),
+           judged ? (ok ? "  ok" : "  FAIL") : "  (reported)");
+    return ok || !judged;
+}
+
 /* Replays golden.csv: "free" carries the C state from step to step (as on the robot);
-   "one step" starts every step from the recorded Python state. The double build is
+   "one step" starts every step from the recorded Python state, and the memory each step
+   stores is judged against the memory recorded for the next. The double build is
    judged on the Python trace itself, the float build on the single steps from
-   float-rounded inputs and memory (V_f32, W_f32). */
+   float-rounded inputs and memory (V_f32, W_f32) and its free run on FREE_TOL. The file
+   must have exactly ROWS rows, numbered n = 0, 1, ... */
 int main(int argc, char **argv)
 {
     const char *path = argc > 1 ? argv[1] : "golden.csv";
     FILE *f = fopen(path, "r");
     char line[4096];
     int pos[NCOL], ok = 1;
-    double v[NCOL];
+    double v[NCOL], kept_one[NST] = {0}, kept_free[NST] = {0};
     deviation free_py = {0, 0, 0, 0}, one_py = {0, 0, 0, 0}, one_f32 = {0, 0, 0, 0};
+    state_deviation st_one, st_free;
     long rows = 0;
     ctrl_state s, one;
+    memset(&st_one, 0, sizeof st_one);
+    memset(&st_free, 0, sizeof st_free);
     if (f == NULL || fgets(line, sizeof line, f) == NULL || find_columns(line, pos) != 0) {
         fprintf(stderr, "cannot read %s\\n", path);
         return 2;
     }
     while (fgets(line, sizeof line, f) != NULL) {
         lt_real V, W;
-        if (read_row(line, pos, v) != 0) {
-            fprintf(stderr, "%s: bad row %ld\\n", path, rows + 1);
+        if (read_row(line, pos, v) != 0 || v[N] != (double)rows) {
+            fprintf(stderr, "%s: bad row %ld (a field that is not a number, or n != %ld)\\n",
+                    path, rows + 1, rows);
             return 2;
         }
         if (rows == 0) {
             ctrl_init(&s, v);
+        } else {
+            update_state(&st_one, kept_one, v);
+            update_state(&st_free, kept_free, v);
         }
         ctrl_step(&s, v, &V, &W);
         update(&free_py, (double)V, (double)W, v[V_PY], v[W_PY]);
+        ctrl_get(&s, kept_free);
         ctrl_set(&one, v);
         ctrl_step(&one, v, &V, &W);
+        ctrl_get(&one, kept_one);
         update(&one_py, (double)V, (double)W, v[V_PY], v[W_PY]);
         update(&one_f32, (double)V, (double)W, v[V_F32], v[W_F32]);
         ++rows;
     }
     fclose(f);
+    if (ROWS >= 0 && rows != ROWS) {
+        fprintf(stderr, "%s has %ld rows; this export wrote %d\\n", path, rows, ROWS);
+        return 2;
+    }
     printf("{kind} (%s): %ld steps, tolerance %.0e\\n", REAL_NAME, rows, TOL);
 #ifdef LINTERP_FLOAT
-    ok &= report("one step vs Python on float inputs (V_f32)", &one_f32, 1);
-    ok &= report("one step vs the double trace V, W", &one_py, 0);
-    ok &= report("free run vs the double trace V, W", &free_py, 0);
+    ok &= report("one step vs Python on float inputs (V_f32)", &one_f32, 1, TOL);
+    ok &= report("one step vs the double trace V, W", &one_py, 0, TOL);
+    ok &= report("free run vs the double trace V, W", &free_py, 1, FREE_TOL);
 #else
-    ok &= report("free run vs Python V, W", &free_py, 1);
-    ok &= report("one step from the Python state vs V, W", &one_py, 1);
+    ok &= report("free run vs Python V, W", &free_py, 1, TOL);
+    ok &= report("one step from the Python state vs V, W", &one_py, 1, TOL);
+    ok &= report_state("free run: stored state vs the recorded next", &st_free, 0, TOL);
 #endif
+    ok &= report_state("one step: stored state vs the recorded next", &st_one, 1, STATE_TOL);
     if (rows == 0 || !ok) {
         printf("FAIL\\n");
         return 1;
@@ -275,6 +356,7 @@ int main(int argc, char **argv)
     volatile double sink = 0.0;
     int r;
     (void)ctrl_set; /* the glue is test_golden.c's; a benchmark starts from ctrl_init only */
+    (void)ctrl_get;
     if (f == NULL || fgets(line, sizeof line, f) == NULL || find_columns(line, pos) != 0) {
         fprintf(stderr, "cannot read %s\\n", path);
         return 2;
@@ -356,6 +438,7 @@ def _reader(kind: str, p: int) -> str:
 
     names = state_columns(kind, p)
     glue = GLUE[kind].replace("{set_u}", SET_U.replace("{p}", str(p)) if p else "")
+    glue = glue.replace("{get_u}", GET_U.replace("{p}", str(p)) if p else "")
     return (
         READER.replace("{st_enum}", "".join(f"ST{i}, " for i in range(len(names))))
         .replace("{st_names}", ", ".join(f'"{n}"' for n in names))
@@ -363,12 +446,15 @@ def _reader(kind: str, p: int) -> str:
     )
 
 
-def test_golden_c(kind: str, p: int, tolerance: dict) -> str:
+def test_golden_c(kind: str, p: int, tolerance: dict, rows: int | None = None) -> str:
     """test_golden.c of an export: the bound of the build's precision is chosen at compile
-    time (TOLERANCE of linterp.export.c)."""
-    main = TEST_MAIN.replace("{kind}", kind)
+    time (TOLERANCE of linterp.export.c: double, float and the float free run's
+    ``free``); ``rows`` is the length of the golden.csv it must read."""
+    main = TEST_MAIN.replace("{kind}", kind).replace("{rows}", str(-1 if rows is None else rows))
     main = main.replace("{tol_double}", f"{tolerance['double']:.1e}")
     main = main.replace("{tol_float}", f"{tolerance['float']:.1e}")
+    main = main.replace("{tol_free}", f"{tolerance['free']:.1e}")
+    main = main.replace("{tol_state}", f"{tolerance['state']:.1e}")
     return _reader(kind, p) + main
 
 
