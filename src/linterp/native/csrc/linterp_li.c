@@ -156,3 +156,30 @@ void li_step(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real th,
         *W = lt_clip(*W, -c->W_max, c->W_max);
     }
 }
+
+lt_real li_unwrap(lt_real theta_prev, lt_real theta_wrapped)
+{
+    return theta_prev + lt_wrap(theta_wrapped - theta_prev);
+}
+
+int li_step_checked(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real theta,
+                    lt_real x_ref, lt_real y_ref, lt_real x_ref_next, lt_real y_ref_next,
+                    lt_real *V, lt_real *W)
+{
+    const lt_real in[7] = {x, y, theta, x_ref, y_ref, x_ref_next, y_ref_next};
+    int status = LI_STEP_OK;
+    for (int i = 0; i < 7; i++)
+        if (!lt_finite(in[i])) status = LI_STEP_NONFINITE_INPUT;
+    if (status == LI_STEP_OK && !(LT_FABS(s->theta_ref - theta) <= LI_HEADING_JUMP))
+        status = LI_STEP_HEADING_JUMP;
+    if (status == LI_STEP_OK) {
+        const li_state before = *s;
+        li_step(c, s, x, y, theta, x_ref, y_ref, x_ref_next, y_ref_next, V, W);
+        if (!lt_finite(*V) || !lt_finite(*W)) {
+            *s = before; /* a bad command must not leave its integrators behind */
+            status = LI_STEP_NONFINITE_OUTPUT;
+        }
+    }
+    if (status != LI_STEP_OK) *V = *W = LT_C(0.0); /* the safe stop */
+    return status;
+}

@@ -56,6 +56,33 @@ void li_step(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real thet
              lt_real x_ref, lt_real y_ref, lt_real x_ref_next, lt_real y_ref_next,
              lt_real *V, lt_real *W);
 
+/* What li_step_checked did: LI_STEP_OK (the command of li_step), or a safe stop. */
+enum {
+    LI_STEP_OK = 0,
+    LI_STEP_NONFINITE_INPUT = 1, /* a pose or reference value is NaN or infinite */
+    LI_STEP_HEADING_JUMP = 2,    /* |theta_ref - theta| > LI_HEADING_JUMP: not a heading */
+    LI_STEP_NONFINITE_OUTPUT = 3 /* the command came out NaN or infinite */
+};
+
+#ifndef LI_HEADING_JUMP
+/* the largest heading error a continuous heading can show: theta_ref,n+1 - theta_n lies
+ * in [-pi, pi] (eq. 9 with a wrapped turn), and a robot turns far less than pi per Ts */
+#define LI_HEADING_JUMP LT_TWO_PI
+#endif
+
+/* li_step for a robot: with every input finite and the heading within LI_HEADING_JUMP of
+ * theta_ref, the command of li_step and LI_STEP_OK. Otherwise a safe stop: V = W = 0, the
+ * state left exactly as it was (the next good sample continues from it) and the status
+ * says why. A wrapped yaw (in (-pi, pi]) must go through li_unwrap first. */
+int li_step_checked(const li_params *c, li_state *s, lt_real x, lt_real y, lt_real theta,
+                    lt_real x_ref, lt_real y_ref, lt_real x_ref_next, lt_real y_ref_next,
+                    lt_real *V, lt_real *W);
+
+/* The continuous heading li_step needs, from a wrapped measurement: the angle congruent to
+ * theta_wrapped (mod 2 pi) nearest to theta_prev, the previous call's result (or the
+ * first measurement itself). */
+lt_real li_unwrap(lt_real theta_prev, lt_real theta_wrapped);
+
 /* Linear velocity of one of the three laws (docs/reproduction.md). */
 lt_real li_linear_velocity(int law, lt_real d, lt_real alpha, lt_real half,
                            lt_real sigma, lt_real dtheta, lt_real Ts);
