@@ -132,3 +132,21 @@ def test_the_validation_summary_is_strict_json_and_reads_back(tmp_path):
     assert data["max"] is None and data["mean_finite"] == 0.5
     back = validation_rows(tmp_path)["x"]
     assert back["max"] == math.inf and back["median"] == math.inf
+
+
+def test_output_limits_are_on_by_default_and_a_flag_removes_them(li_table, tmp_path):
+    from linterp.export.spec import plant_limits
+    from linterp.io.kinds import read_table
+
+    limits = plant_limits(read_table(li_table).meta["config"])
+    args = ["export", "--from", str(li_table), "--lang", "json", "--out"]
+    assert runner.invoke(app, [*args, str(tmp_path / "on")]).exit_code == 0
+    on = _strict((tmp_path / "on" / "linterp_li.json").read_text())
+    assert on["saturate_output"] is True and on["limits"] == list(limits)
+    res = runner.invoke(app, [*args, str(tmp_path / "off"), "--no-output-limits"])
+    assert res.exit_code == 0
+    off = _strict((tmp_path / "off" / "linterp_li.json").read_text())
+    assert off["saturate_output"] is False and "limits" not in off
+    assert runner.invoke(app, [*args[:3], "--out", str(tmp_path / "c")]).exit_code == 0
+    header = (tmp_path / "c" / "linterp_params.h").read_text()
+    assert ".saturate_output = 1" in header and f".V_max = LT_C({limits[0]!r})" in header

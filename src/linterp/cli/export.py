@@ -58,7 +58,13 @@ AwOpt = Annotated[
 LimitsOpt = Annotated[
     str | None, typer.Option(help="V_max,W_max in m/s, rad/s (conditional, saturation).")
 ]
-SatOpt = Annotated[bool, typer.Option("--saturate-output", help="Clip (V, W) to --limits.")]
+SatOpt = Annotated[
+    bool | None,
+    typer.Option(
+        "--saturate-output/--no-output-limits",
+        help="Clip (V, W) to --limits (default: on, at the tuned plant's limits).",
+    ),
+]
 NodeOpt = Annotated[
     str | None, typer.Option(help="ROS 2 node name of --lang yaml (default: stem).")
 ]
@@ -76,7 +82,7 @@ def export(
     limits: LimitsOpt = None,
     clamp: Annotated[float | None, typer.Option(help="Bound of antiwindup=clamp (m, rad).")] = None,
     gate: Annotated[float | None, typer.Option(help="Gate in m of antiwindup=conditional.")] = None,
-    saturate_output: SatOpt = False,
+    saturate_output: SatOpt = None,
     node_name: NodeOpt = None,
     check: CheckOpt = False,
     overwrite: Annotated[

@@ -21,14 +21,16 @@ def export(
     limits: tuple[float, float] | None = None,
     clamp: float | None = None,
     gate: float | None = None,
-    saturate_output: bool = False,
+    saturate_output: bool | None = None,
     node_name: str | None = None,
     check: bool = False,
     overwrite: bool = False,
 ):
     """Export row ``sim`` (default the best) of a tuning table: C99 code with golden
     vectors (``lang="c"``), or its gains alone (json, toml, yaml); the anti-windup
-    settings (our extension) are baked into the C. With ``check`` the golden test is
+    settings (our extension) are baked into the C. ``saturate_output`` None (the default)
+    clips the LI command to ``limits``, default the tuned plant's (:func:`~linterp.export.
+    spec.plant_limits`); False exports the unclipped command. With ``check`` the golden test is
     compiled and run (needs a C compiler). Returns the
     :class:`~linterp.export.ExportResult` and the test's completed process (or None)."""
     from . import export_controller
