@@ -113,6 +113,36 @@ def _lying_results(w: Path, good: Path) -> None:
     shutil.copy(good, d / "tune_li_lsq_p1.parquet")
 
 
+def _plots(w: Path) -> None:
+    """plot/: saved runs that are broken, and one good run saved under a figure's name."""
+    d = w / "plot"
+    d.mkdir()
+    head = "t,x,y,theta,x_ref,y_ref,V,W\n"
+    row = "0.1,0,0,0,0,0,0,0\n"
+    for name, body in {
+        "empty.csv": b"",
+        "header.csv": head.encode(),
+        "one.csv": (head + row).encode(),
+        "binary.csv": os.urandom(2000),
+        "nul.csv": (head + "0,0\x00,0,0,0,0,0,0\n" + row).encode(),
+        "nan.csv": (head + "0,nan,0,0,0,0,0,0\n" + row).encode(),
+        "garbage.parquet": os.urandom(3000),
+    }.items():
+        (d / name).write_bytes(body)
+    sim = ["simulate", "--p", "1", "--roots", "0.9,0.9", *G, "--set", "simulation.n_steps=20"]
+    r = runner.invoke(app, [a.replace("{W}", str(w)) for a in [*sim, "--out", f"{d}/run.parquet"]])
+    assert r.exit_code == 0, r.output
+    t = pq.read_table(d / "run.parquet")
+    meta = json.loads(t.schema.metadata[META_KEY])
+    for name, raw in {
+        "not_json": b"{not json",
+        "list": b"[1]",
+        "soon": json.dumps(meta | {"diverged_at": "soon"}).encode(),
+    }.items():
+        pq.write_table(t.replace_schema_metadata({META_KEY: raw}), d / f"{name}.parquet")
+    shutil.copy(d / "run.parquet", d / "run.png")
+
+
 def _kinds(w: Path, good: Path) -> None:
     """kinds/: copies of a good table with other names, damaged, and linterp's other kinds
     of table (a robust run's three tables, an exported gains table)."""
@@ -152,6 +182,7 @@ def _kinds(w: Path, good: Path) -> None:
     for case in ("nan_cost", "neg_cost", "nan_gain", "dup_sims", "diverged_finite"):
         (w / "res" / f"k_{case}").mkdir()
         shutil.copy(d / f"{case}.parquet", w / "res" / f"k_{case}" / "tune_li_lsq_p1.parquet")
+    _plots(w)
     rob = [*G, "--out", f"{w}/rob", "--scenario-set", "nominal", "--n-scenarios", "2"]
     r = runner.invoke(app, [a.replace("{W}", str(w)) for a in ["robust", "--p", "1", *FAST, *rob]])
     assert r.exit_code == 0, r.output
@@ -666,6 +697,27 @@ CASES = {
         [*R, *FAST, "--max-saturated-share", "-1"],
         "--max-saturated-share",
     ),
+    # ---- plot of a bad run (item 2) ----------------------------------------------------
+    **{
+        f"plot-{name.replace('.', '-')}": (
+            ["plot", f"{{W}}/plot/{name}", "--out", "{W}/p.png"],
+            frag,
+        )
+        for name, frag in [
+            ("empty.csv", "empty.csv"),
+            ("header.csv", "0 samples"),
+            ("one.csv", "1 samples"),
+            ("binary.csv", "binary.csv"),
+            ("nul.csv", "nul.csv"),
+            ("nan.csv", "'x'"),
+            ("garbage.parquet", "garbage.parquet"),
+            ("not_json.parquet", "not JSON"),
+            ("list.parquet", "list"),
+            ("soon.parquet", "diverged_at"),
+        ]
+    },
+    "plot-overwrites-its-input": (["plot", "{W}/plot/run.png"], "the run itself"),
+    "plot-directory": (["plot", "{W}/plot"], "is a directory"),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

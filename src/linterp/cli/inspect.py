@@ -59,26 +59,58 @@ def _list_scenario_sets() -> None:
     )
 
 
-def _run_result(path: Path):
+_RUN_COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "V", "W")
+
+
+def _read_csv(path: Path):
+    """A saved run's CSV, or one line saying why it is not one."""
+    import pandas as pd
+
+    try:
+        return pd.read_csv(path)
+    except Exception as exc:  # empty, binary, NUL bytes, ragged rows: pandas' own types
+        raise LinterpError(f"run '{path}' is not a readable CSV: {exc}", param="run") from None
+
+
+def _check_run(path: Path, df, meta: dict) -> None:
+    """The columns of ``simulate --out`` as finite numbers (V, W may be NaN at the last
+    sample, where no command is applied), two samples at least, and metadata of the
+    right types."""
+    import numpy as np
+    import pandas as pd
+
+    missing = [c for c in _RUN_COLUMNS if c not in df.columns]
+    if missing:
+        raise LinterpError(
+            f"run '{path}' lacks columns {missing} (a saved run has those of "
+            "'linterp simulate --out')",
+            param="run",
+        )
+    if len(df) < 2:
+        raise LinterpError(
+            f"run '{path}' has {len(df)} samples; a run needs 2 at least", param="run"
+        )
+    for c in _RUN_COLUMNS:
+        if not pd.api.types.is_numeric_dtype(df[c]):
+            raise LinterpError(f"run '{path}': column '{c}' is not numbers", param="run")
+        v = df[c].to_numpy(float)[: -1 if c in ("V", "W") else None]
+        if not np.isfinite(v).all():
+            raise LinterpError(f"run '{path}': column '{c}' is not finite everywhere", param="run")
+    for key, kind in (("diverged_at", int), ("window_start", int), ("cost", float),
+                      ("legend", str)):  # fmt: skip
+        v = meta.get(key)
+        ok = isinstance(v, kind) or (kind is float and isinstance(v, int))
+        if v is not None and (not ok or isinstance(v, bool)):
+            raise LinterpError(f"run '{path}': metadata '{key}' is {v!r}", param="run")
+
+
+def _run_result(path: Path, df, meta: dict):
     """A :class:`SimulationResult` of one saved run (its per-step table)."""
     import numpy as np
 
     from ..core.engine import SimulationResult
-    from ..io.results import read_frame
 
-    if path.suffix.lower() == ".csv":
-        import pandas as pd
-
-        df, meta = pd.read_csv(path), {}
-    else:
-        df, meta = read_frame(path)
-    need = {"t", "x", "y", "theta", "x_ref", "y_ref", "V", "W"}
-    if not need <= set(df.columns):
-        raise LinterpError(
-            f"run '{path}' lacks columns {sorted(need - set(df.columns))} (a saved run has "
-            "those of 'linterp simulate --out')",
-            param="run",
-        )
+    _check_run(path, df, meta)
     n = len(df) - 1
     div = int(meta.get("diverged_at", -1))
     cost = float(meta.get("cost", df["cum_cost"].iloc[-1] if "cum_cost" in df else np.nan))
@@ -99,6 +131,19 @@ def _run_result(path: Path):
     ), meta
 
 
+def _check_plot_paths(run: Path, target: Path) -> None:
+    import os
+
+    if run.is_dir():
+        raise LinterpError(f"run '{run}' is a directory; give a saved run file", param="run")
+    if not run.is_file():
+        raise LinterpError(f"run '{run}' does not exist", param="run")
+    if target.exists() and os.path.samefile(run, target):
+        raise LinterpError(
+            f"out '{target}' is the run itself; give another figure file", param="out"
+        )
+
+
 def plot(
     run: Annotated[Path, typer.Argument(help="A saved run (.parquet/.csv) or a tuning table.")],
     out: Annotated[
@@ -107,26 +152,23 @@ def plot(
 ):
     """Plot a saved run (path, errors, commands) or a tuning table's costs (Fig. 2 style)."""
     from .._files import ensure_writable_file
+    from ..io.kinds import read_table
     from ..report.plots import fig2, figure_format, plot_run
 
-    if not run.is_file():
-        raise LinterpError(f"run '{run}' does not exist", param="run")
     target = out or run.with_suffix(".png")
+    _check_plot_paths(run, target)
     figure_format(target, "--out")
     ensure_writable_file(target)
-    if run.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
-
-        names = pq.read_schema(run).names
-        if "sim" in names and "cost" in names and "x" not in names:  # a tuning table
-            from ..io.kinds import read_table
-
-            table = read_table(run, ("montecarlo", "search"), "run")
-            meta = table.meta
+    if run.suffix.lower() == ".csv":
+        df, meta = _read_csv(run), {}
+    else:
+        table = read_table(run, ("montecarlo", "search", "run", "experiment"), "run")
+        df, meta = table.df, table.meta
+        if table.kind.name in ("montecarlo", "search"):  # a tuning table: Fig. 2 of its costs
             title = f"{run.name}: controller {meta['controller']}, v_law {meta['v_law']}"
             typer.echo(f"wrote {fig2({meta['p']: table.costs()}, target, title)}")
             return
-    res, meta = _run_result(run)
+    res, meta = _run_result(run, df, meta)
     title = meta.get("legend") or run.name
     typer.echo(f"wrote {plot_run(res, target, title=title)}")
 

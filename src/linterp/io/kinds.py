@@ -209,7 +209,6 @@ def read_table(path, accept=tuple(KINDS), what: str = "results", exact_rows: boo
 # the numeric columns of the kinds that carry no run identity in their metadata
 _PLAIN_COLUMNS = {
     "validation": ("scenario", "cost_reach", "cost_whole", "iae", "diverged_at"),
-    "run": ("t", "x", "y", "theta", "x_ref", "y_ref", "V", "W"),
 }
 
 
