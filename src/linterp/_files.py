@@ -26,6 +26,7 @@ __all__ = [
     "ensure_writable_file",
     "locked_dir",
     "staged_dir",
+    "temp_prefix",
 ]
 
 
@@ -38,6 +39,13 @@ def _probe(path: Path, what: str) -> os.stat_result | None:
         return None
     except OSError as exc:
         raise LinterpError(f"{what} '{path}': {exc.strerror}", param=what) from None
+
+
+def temp_prefix(name: str) -> str:
+    """``.{name}.`` with the name cut to 80 bytes (whole characters): a temporary file's
+    name stays far below the 255-byte limit whatever the script of the name."""
+    cut = name.encode()[:80].decode(errors="ignore")
+    return f".{cut}."
 
 
 def _same_device(a: str | Path, b: str | Path) -> bool:
@@ -77,7 +85,7 @@ def atomic_path(
     if tmp_dir is not None and _same_device(tmp_dir, target.parent):
         where = Path(tmp_dir)
     try:
-        fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{target.name[:80]}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=where, prefix=temp_prefix(target.name), suffix=".tmp")
     except OSError as exc:
         if not wrap_errors:
             raise
@@ -127,7 +135,7 @@ def ensure_writable_file(path: str | Path, what: str = "out") -> Path:
     # os.access trusts the permission bits (always "yes" for root) and knows nothing of
     # read-only mounts or /proc: prove it with the very temporary file a write would make
     try:
-        fd, probe = tempfile.mkstemp(dir=parent, prefix=f".{f.name[:80]}.", suffix=".probe")
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=temp_prefix(f.name), suffix=".probe")
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:

@@ -29,6 +29,7 @@ from typer.testing import CliRunner
 from linterp.cli import app
 from linterp.io.results import META_KEY, write_tune
 from linterp.scenario.config import load_config
+from linterp.scenario.sets import SETS_DIR
 from linterp.tuning.montecarlo import tune
 
 runner = CliRunner()
@@ -183,10 +184,23 @@ def _kinds(w: Path, good: Path) -> None:
         (w / "res" / f"k_{case}").mkdir()
         shutil.copy(d / f"{case}.parquet", w / "res" / f"k_{case}" / "tune_li_lsq_p1.parquet")
     _plots(w)
+    _robust_inputs(w, good)
+
+
+def _robust_inputs(w: Path, good: Path) -> None:
+    """rob/: a robust run's three tables; res/robust_*/: bad robust report inputs; rres/:
+    candidates for `experiment --gains robust`; configs/set_*.toml: bad set names."""
     rob = [*G, "--out", f"{w}/rob", "--scenario-set", "nominal", "--n-scenarios", "2"]
     r = runner.invoke(app, [a.replace("{W}", str(w)) for a in ["robust", "--p", "1", *FAST, *rob]])
     assert r.exit_code == 0, r.output
     cand = pq.read_table(w / "rob" / "tune_nominal_li_p1_candidates.parquet")
+    (w / "rres" / "robust").mkdir(parents=True)  # what `experiment --gains robust` reads
+    pq.write_table(cand, w / "rres" / "robust" / "tune_robust_li_p1_candidates.parquet")
+    text = (SETS_DIR / "nominal.toml").read_text()
+    for case, name in {"slash": "a/b", "long": "s" * 300, "control": "a\x1bb"}.items():
+        body = text.replace('name = "nominal"', f"name = {json.dumps(name)}")
+        assert body != text
+        (w / "configs" / f"set_{case}.toml").write_text(body)
     for case, files in {
         "not_json": {"validate_x.json": b"{not json"},
         "no_parquet": {"validate_x.json": b'{"label": "x"}'},
@@ -718,6 +732,33 @@ CASES = {
     },
     "plot-overwrites-its-input": (["plot", "{W}/plot/run.png"], "the run itself"),
     "plot-directory": (["plot", "{W}/plot"], "is a directory"),
+    # ---- refusals that leave files (item 5), seeds (item 4), names (items 3, 11) ------
+    "exp-gains-robust-out-file": (
+        [
+            "experiment",
+            "square",
+            "--gains",
+            "robust",
+            "--results",
+            "{W}/rres",
+            "--out",
+            "{W}/afile",
+        ],
+        "--out",
+    ),
+    "tune-seed-2-63": ([*T, *FAST, "--seed", str(2**63)], "--seed"),
+    "robust-seed-2-63": ([*R, *FAST, "--seed", str(2**63)], "--seed"),
+    "validate-label-control": ([*V, "--label", "a\x1b[31mb"], "--label"),
+    "validate-set-name-slash": ([*VG0, "--scenario-set", "{W}/configs/set_slash.toml"], "set.name"),
+    "validate-set-name-long": ([*VG0, "--scenario-set", "{W}/configs/set_long.toml"], "set.name"),
+    "validate-set-name-control": (
+        [*VG0, "--scenario-set", "{W}/configs/set_control.toml"],
+        "set.name",
+    ),
+    "robust-set-name-slash": (
+        [*R[:-1], "{W}/configs/set_slash.toml", *FAST, "--n-scenarios", "2"],
+        "set.name",
+    ),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

@@ -71,6 +71,8 @@ def run_experiments(
     results = None if results is None else Path(results)
     scenarios = {n: experiment_scenario(n, cfg, plant) for n in names}
     _check_results(results)
+    if Path(out).exists() and not Path(out).is_dir():  # before --gains robust writes its files
+        raise LinterpError(f"out '{out}' exists and is not a directory", param="out")
     if gains is not None and Path(gains).suffix != ".toml":  # which tuning (docs/robust-tuning.md)
         from .gains import gains_directory
 

@@ -183,8 +183,10 @@ def check_label(label: str, default: str | None = None) -> None:
     """A validation label names validate_{label}.parquet/.json: a plain file name that
     fits. ``default``: the gains file's stem, named in the message when it is the label."""
     what = f"label {label!r}" + ("" if label != default else " (the gains file's name)")
-    if not label or label in (".", "..") or "/" in label or "\0" in label:
-        raise LinterpError(f"{what} must be a plain file name", param="label")
+    if not label or label in (".", "..") or "/" in label or not label.isprintable():
+        raise LinterpError(
+            f"{what!s:.60} must be a plain file name of printable characters", param="label"
+        )
     size = len(f"{validation_stem(label)}.parquet".encode())
     if size > NAME_MAX:
         raise LinterpError(

@@ -9,13 +9,14 @@ history table from a finished results table the same way.
 from __future__ import annotations
 
 import contextlib
+import glob
 import json
 from pathlib import Path
 
 import numpy as np
 
 from .. import _arrow
-from .._files import atomic_path
+from .._files import atomic_path, temp_prefix
 from .results import META_KEY, columns_table, history_columns_of, tune_columns_table
 
 __all__ = ["RowGroupWriter", "column_batches", "stream_history"]
@@ -33,7 +34,7 @@ class RowGroupWriter:
     def __init__(self, target: Path, stack: contextlib.ExitStack, tmp_dir=None):
         self.target, self.writer = Path(target), None
         if tmp_dir is not None:
-            for stale in Path(tmp_dir).glob(f".{self.target.name[:80]}.*.tmp"):
+            for stale in Path(tmp_dir).glob(f"{glob.escape(temp_prefix(self.target.name))}*.tmp"):
                 with contextlib.suppress(FileNotFoundError):
                     stale.unlink()
         self.tmp = stack.enter_context(atomic_path(self.target, tmp_dir=tmp_dir))

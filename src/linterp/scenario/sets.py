@@ -327,6 +327,25 @@ def _number(key: str, v, low: float, high: float, low_open: bool = False) -> flo
     return float(v)
 
 
+# the longest set name: it goes into file names (tune_{set}_{controller}_p{p}_…_candidates
+# .parquet) that must stay within the 255 bytes a file system allows
+SET_NAME_MAX = 100
+
+
+def _set_name(name) -> str:
+    """``set.name``: a non-empty plain file-name part, printable, at most 100 bytes."""
+    if not isinstance(name, str) or not name:
+        raise LinterpError("scenario set key 'set.name' must be a non-empty string")
+    bad = not name.isprintable() or "/" in name or "\\" in name or name in (".", "..")
+    if bad or len(name.encode()) > SET_NAME_MAX:
+        raise LinterpError(
+            f"scenario set key 'set.name' must be printable, without '/', and at most "
+            f"{SET_NAME_MAX} bytes (it names the output files); got {name[:40]!r}"
+            + ("…" if len(name) > 40 else "")
+        )
+    return name
+
+
 def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> ScenarioSet:
     """Validate a scenario-set table (the parsed TOML); errors name the key and range."""
     unknown = sorted(set(data) - _TOP)
@@ -335,9 +354,7 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
             f"scenario set section '{unknown[0]}' is unknown; allowed: {', '.join(sorted(_TOP))}"
         )
     s, ini, pl, di = (_section(data, k) for k in ("set", "initial", "plant", "disturbance"))
-    name = s.get("name")
-    if not isinstance(name, str) or not name:
-        raise LinterpError("scenario set key 'set.name' must be a non-empty string")
+    name = _set_name(s.get("name"))
     Ts = _number("set.Ts", s.get("Ts", 0.1), 0.0, 10.0, low_open=True)
     duration = _number("set.duration", s.get("duration", 60.0), Ts, 1e5)
     entries = data.get("trajectory")
