@@ -48,7 +48,7 @@ def robust_tune(
     :func:`~linterp.io.names.robust_stem`); one :class:`~linterp.tuning.robust_tune.RobustRun`
     per p is returned.
     """
-    from .._files import ensure_writable_dir
+    from .._files import ensure_writable_dir, locked_dir
     from ..tuning.robust_tune import run_robust
 
     ps = ps_of(p)
@@ -63,14 +63,16 @@ def robust_tune(
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
                      reach_distance=reach_distance, options=options,
                      max_saturated_share=max_saturated_share, chunk_size=chunk_size)  # fmt: skip
-    stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
-    runs = []
-    for spec, stem in zip(specs, stems, strict=True):
-        with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
-            ev = evaluator | {"progress": update}
-            runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))
-        if on_result is not None:
-            on_result(runs[-1])
+    # one run per --out: the check of existing tables and their writing under one lock
+    with locked_dir(out_dir, "out", "another 'linterp robust'"):
+        stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
+        runs = []
+        for spec, stem in zip(specs, stems, strict=True):
+            with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
+                ev = evaluator | {"progress": update}
+                runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))
+            if on_result is not None:
+                on_result(runs[-1])
     return runs
 
 

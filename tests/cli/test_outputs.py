@@ -1,5 +1,5 @@
-"""Names that fit: a temporary file's name stays short in any script, and a label that
-passes the 255-byte check is written."""
+"""Outputs: a temporary file's name stays short in any script, a label that passes the
+255-byte check is written, and one `robust` run holds its --out."""
 
 from __future__ import annotations
 
@@ -32,3 +32,18 @@ def test_a_label_of_57_emoji_is_written(tmp_path):
     assert res.exit_code == 0, res.output
     assert (tmp_path / "v" / f"validate_{label}.parquet").is_file()
     assert (tmp_path / "v" / f"validate_{label}.json").is_file()
+
+
+def test_a_second_robust_run_into_one_out_is_refused_at_once(tmp_path):
+    from linterp._files import locked_dir
+
+    out = tmp_path / "o"
+    out.mkdir()
+    args = ["robust", "--p", "1", "--n", "4", "--n-scenarios", "2", "--scenario-set", "nominal",
+            "--config", str(TABLE1), "--set", "simulation.n_steps=20", "--quiet", "--out", str(out)]  # fmt: skip
+    with locked_dir(out):  # as a running `robust` holds it
+        res = runner.invoke(app, args)
+    err = res.stderr.strip()
+    assert res.exit_code == 2 and len(err.splitlines()) == 1 and "in use by" in err, err
+    assert list(out.iterdir()) == []
+    assert runner.invoke(app, args).exit_code == 0  # released: it runs
