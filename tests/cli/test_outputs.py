@@ -47,3 +47,47 @@ def test_a_second_robust_run_into_one_out_is_refused_at_once(tmp_path):
     assert res.exit_code == 2 and len(err.splitlines()) == 1 and "in use by" in err, err
     assert list(out.iterdir()) == []
     assert runner.invoke(app, args).exit_code == 0  # released: it runs
+
+
+def _fail_on(monkeypatch, module, name, nth=1):
+    """``module.name`` raising a full disk on its ``nth`` call."""
+    import errno
+
+    from linterp.errors import WriteFailed
+
+    real, calls = getattr(module, name), []
+
+    def failing(*args, **kwargs):
+        calls.append(args)
+        if len(calls) == nth:
+            raise WriteFailed(f"cannot write: {errno.errorcode[errno.ENOSPC]}")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, failing)
+    return calls
+
+
+def test_a_robust_run_whose_history_cannot_be_written_leaves_no_table(tmp_path, monkeypatch):
+    import linterp.tuning.robust_tune as rt
+
+    calls = _fail_on(monkeypatch, rt, "write_history")
+    args = ["robust", "--p", "1", "--n", "4", "--n-scenarios", "2", "--scenario-set", "nominal",
+            "--config", str(TABLE1), "--set", "simulation.n_steps=20", "--quiet",
+            "--out", str(tmp_path / "o")]  # fmt: skip
+    res = runner.invoke(app, args)
+    assert calls and res.exit_code != 0 and "Traceback" not in res.output
+    assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
+
+
+def test_a_validation_that_cannot_be_written_leaves_no_out(tmp_path, monkeypatch):
+    import linterp.io.results as R
+
+    tune = ["tune", "--p", "1", "--n", "4", "--config", str(TABLE1), "--quiet",
+            "--set", "simulation.n_steps=20", "--out", str(tmp_path / "t")]  # fmt: skip
+    assert runner.invoke(app, tune).exit_code == 0
+    calls = _fail_on(monkeypatch, R, "write_frame")
+    res = runner.invoke(app, ["validate", "--gains", str(tmp_path / "t" / "tune_li_lsq_p1.parquet"),
+                              "--scenario-set", "nominal", "--n-scenarios", "2",
+                              "--out", str(tmp_path / "v")])  # fmt: skip
+    assert calls and res.exit_code != 0 and "Traceback" not in res.output
+    assert not (tmp_path / "v").exists()

@@ -498,11 +498,12 @@ def strict_json(value):
 def write_validation(summary: dict, table, out: str | Path) -> Path:
     """``validate_{label}.parquet`` (per scenario) and ``.json`` (summary) in ``out``;
     returns the JSON path."""
-    out_dir = ensure_writable_dir(out)
+    from .._files import staged_dir
+
     stem = validation_stem(summary["label"])
-    write_frame(table, summary, out_dir / f"{stem}.parquet")
-    target = out_dir / f"{stem}.json"
-    with atomic_path(target) as tmp:
-        tmp.write_text(json.dumps(strict_json(summary), indent=2, sort_keys=True,
-                                  allow_nan=False) + "\n")  # fmt: skip
-    return target
+    with staged_dir(out) as stage:  # the table and its summary, or neither
+        write_frame(table, summary, stage / f"{stem}.parquet")
+        with atomic_path(stage / f"{stem}.json") as tmp:
+            tmp.write_text(json.dumps(strict_json(summary), indent=2, sort_keys=True,
+                                      allow_nan=False) + "\n")  # fmt: skip
+    return Path(out) / f"{stem}.json"

@@ -18,6 +18,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._files import staged_dir
 from ..errors import LinterpError
 from ..io.names import robust_table
 from ..io.results import write_frame, write_history
@@ -118,11 +119,13 @@ def run_robust(sset, spec: RunSpec, method: str, evaluator: dict, obj: Objective
     res, trace = search_set(sset, spec, method, spec.n, **evaluator)
     meta = robust_meta(sset, spec, res, obj, evaluator, antiwindup, method)
     agg = _candidates(res, obj, meta)
-    write_frame(res.long_frame(), meta, robust_table(stem, "matrix"))
-    path = write_frame(agg, meta, robust_table(stem, "candidates"))
     hist = history_columns(trace, spec.draw_columns, seed=spec.seed,
                            sims_per_candidate=res.n_scenarios, gain_columns=res.gain_columns)  # fmt: skip
     hmeta = history_meta(spec, method, spec.n, scenario_set=sset.name, objective=obj.label,
                          cost=evaluator["cost"], n_scenarios=res.n_scenarios)  # fmt: skip
-    write_history(hist, hmeta, robust_table(stem, "history"))
-    return RobustRun(res, agg, meta, obj.label, path)
+    with staged_dir(stem.parent) as stage:  # the three tables, or none of them
+        staged = stage / stem.name
+        write_frame(res.long_frame(), meta, robust_table(staged, "matrix"))
+        write_frame(agg, meta, robust_table(staged, "candidates"))
+        write_history(hist, hmeta, robust_table(staged, "history"))
+    return RobustRun(res, agg, meta, obj.label, robust_table(stem, "candidates"))

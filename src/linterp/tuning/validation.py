@@ -38,6 +38,19 @@ def _pick_row(table, sim: int | None) -> tuple[int, str]:
     return b, f"best by {table.meta.get('objective', 'cost')} (sim {sim_b}, {col} {val:.4g})"
 
 
+def _check_out(out: Path) -> None:
+    """``out`` is a directory, or can be made one: its nearest existing ancestor is a
+    writable directory (nothing is created; the write makes it, :func:`~linterp.io.
+    results.write_validation`)."""
+    if out.exists() or out.is_symlink():
+        ensure_writable_dir(out)
+        return
+    base = out.parent
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    ensure_writable_dir(base, "out")
+
+
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
                    threshold, confidence, label=None, out=None):  # fmt: skip
     """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios.
@@ -68,8 +81,8 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     options = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
     check_run(1, "sequential", None, reach_distance)
     check_scenario_memory(sset, 1, n_scenarios)
-    if out is not None:
-        ensure_writable_dir(out)
+    if out is not None:  # proved writable without creating it: the write creates it
+        _check_out(Path(out))
     res = evaluate(
         sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
