@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import pytest
 from helpers import TABLE1
 from hypothesis import given
 from hypothesis import strategies as st
@@ -91,3 +92,31 @@ def test_a_validation_that_cannot_be_written_leaves_no_out(tmp_path, monkeypatch
                               "--out", str(tmp_path / "v")])  # fmt: skip
     assert calls and res.exit_code != 0 and "Traceback" not in res.output
     assert not (tmp_path / "v").exists()
+
+
+@pytest.mark.parametrize("command", ["validate", "robust"])
+def test_ctrl_c_during_a_scenario_set_evaluation_is_one_line_and_130(tmp_path, command):
+    """Before the compiled C loop, SIGINT here surfaced as a CPUDispatcher SystemError of
+    77-88 lines and exit 1; the promise holds on the C loop: one line, exit 130."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    gains = tmp_path / "t" / "tune_li_lsq_p1.parquet"
+    tune = ["tune", "--p", "1", "--n", "4", "--config", str(TABLE1), "--quiet",
+            "--set", "simulation.n_steps=20", "--out", str(tmp_path / "t")]  # fmt: skip
+    assert runner.invoke(app, tune).exit_code == 0
+    args = {
+        "validate": ["validate", "--gains", str(gains), "--n-scenarios", "20000"],
+        "robust": ["robust", "--p", "1", "--n", "400", "--n-scenarios", "50", "--jobs", "1",
+                   "--config", str(TABLE1)],
+    }[command] + ["--scenario-set", "robust", "--out", str(tmp_path / "o")]  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "linterp", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(6)  # imported and simulating: a whole run takes over a minute
+    assert proc.poll() is None, "finished before the interrupt"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
