@@ -197,6 +197,13 @@ def _robust_inputs(w: Path, good: Path) -> None:
     (w / "rres" / "robust").mkdir(parents=True)  # what `experiment --gains robust` reads
     pq.write_table(cand, w / "rres" / "robust" / "tune_robust_li_p1_candidates.parquet")
     text = (SETS_DIR / "nominal.toml").read_text()
+    (w / "configs" / "set_binary.toml").write_bytes(os.urandom(600))
+    for case, old_new in {
+        "params_nested": ('parameters = ["p3dx-laser"]', 'parameters = [["p3dx-laser"]]'),
+        "speeds_bools": ("speeds = [0.28284271247461906, 0.0]", "speeds = [true, false]"),
+    }.items():
+        assert old_new[0] in text
+        (w / "configs" / f"set_{case}.toml").write_text(text.replace(*old_new))
     for case, name in {"slash": "a/b", "long": "s" * 300, "control": "a\x1bb"}.items():
         body = text.replace('name = "nominal"', f"name = {json.dumps(name)}")
         assert body != text
@@ -754,6 +761,15 @@ CASES = {
     "validate-set-name-control": (
         [*VG0, "--scenario-set", "{W}/configs/set_control.toml"],
         "set.name",
+    ),
+    "validate-set-binary": ([*VG0, "--scenario-set", "{W}/configs/set_binary.toml"], "UTF-8"),
+    "validate-set-params-nested": (
+        [*VG0, "--scenario-set", "{W}/configs/set_params_nested.toml"],
+        "plant.parameters",
+    ),
+    "validate-set-speeds-bools": (
+        [*VG0, "--scenario-set", "{W}/configs/set_speeds_bools.toml"],
+        "initial.speeds",
     ),
     "robust-set-name-slash": (
         [*R[:-1], "{W}/configs/set_slash.toml", *FAST, "--n-scenarios", "2"],

@@ -297,9 +297,11 @@ def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
             param="scenario_set",
         )
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise LinterpError(f"scenario set '{path}' is not valid TOML: {exc}") from None
+    except (UnicodeDecodeError, OSError) as exc:  # a binary file, a directory …
+        raise LinterpError(f"scenario set '{path}' cannot be read as UTF-8 text: {exc}") from None
     sset = parse_scenario_set(data, base=path.parent, source=str(path))
     check_held_out(sset)
     return sset
@@ -364,7 +366,7 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
     if (
         not isinstance(params, list)
         or not params
-        or any(p not in PIONEER_PARAMETERS for p in params)
+        or any(not isinstance(p, str) or p not in PIONEER_PARAMETERS for p in params)
     ):
         raise LinterpError(
             f"scenario set key 'plant.parameters' must be a list of {sorted(PIONEER_PARAMETERS)}; got {params!r}"
@@ -405,7 +407,8 @@ def _speeds(v) -> tuple | None:
     if v is None:
         return None
     ok = isinstance(v, list) and len(v) == 2
-    if not ok or not all(isinstance(x, int | float) and math.isfinite(x) for x in v):
+    numbers = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+    if not numbers or not all(math.isfinite(x) for x in v):
         raise LinterpError(f"scenario set key 'initial.speeds' must be [V m/s, W rad/s]; got {v!r}")
     return (float(v[0]), float(v[1]))
 
