@@ -49,7 +49,6 @@ def robust_tune(
     per p is returned.
     """
     from .._files import ensure_writable_dir, locked_dir
-    from ..tuning.robust_tune import run_robust
 
     ps = ps_of(p)
     _check_share(max_saturated_share)
@@ -66,13 +65,21 @@ def robust_tune(
     # one run per --out: the check of existing tables and their writing under one lock
     with locked_dir(out_dir, "out", "another 'linterp robust'"):
         stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
-        runs = []
-        for spec, stem in zip(specs, stems, strict=True):
-            with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
-                ev = evaluator | {"progress": update}
-                runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))
-            if on_result is not None:
-                on_result(runs[-1])
+        return _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress,
+                         on_result)  # fmt: skip
+
+
+def _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress, on_result):
+    """:func:`~linterp.tuning.robust_tune.run_robust` for each p, one progress bar each."""
+    from ..tuning.robust_tune import run_robust
+
+    runs = []
+    for spec, stem in zip(specs, stems, strict=True):
+        with bar(progress, f"p={spec.p} {method}", spec.n, "candidates") as update:
+            ev = evaluator | {"progress": update}
+            runs.append(run_robust(sset, spec, method, ev, obj, antiwindup, stem))
+        if on_result is not None:
+            on_result(runs[-1])
     return runs
 
 

@@ -117,6 +117,21 @@ def _li_options(options: dict | None) -> dict:
     return {k: v for k, v in opts.items() if v is not None and v is not False}
 
 
+def _export_options(options: dict | None, kind: str, config: dict, path) -> dict:
+    """The LI options of an export; ``saturate_output`` None (``linterp export``'s default)
+    turns the output limits on, at the tuned plant's limits unless ``limits`` is given."""
+    options = dict(options or {})
+    default_limits = "saturate_output" in options and options["saturate_output"] is None
+    opts = _li_options(options)
+    if opts and kind != "li":
+        raise LinterpError(f"anti-windup options apply to the li controller; '{path}' is {kind}")
+    if default_limits and kind == "li":
+        opts["saturate_output"] = True
+    if opts.get("saturate_output") and "limits" not in opts:
+        opts["limits"] = plant_limits(config)
+    return opts
+
+
 def plant_limits(config: dict) -> tuple[float, float]:
     """(V_max m/s, W_max rad/s) of the tuned scenario's plant: its ``u_max``, ``w_max``,
     or the Pioneer model's own command limits (0.75 m/s, 1.745 rad/s) where it has none."""
@@ -180,15 +195,7 @@ def load_spec(
         names = ("k_p", "k_a") if kind == "vfo" else ("K_x", "K_y", "K_theta")
         gains = {g: float(row[g]) for g in names}
         draw = meta.get("draw_columns") or [c for c in df.columns if c not in _NOT_DRAWS]
-    options = dict(options or {})
-    default_limits = "saturate_output" in options and options["saturate_output"] is None
-    opts = _li_options(options)
-    if opts and kind != "li":
-        raise LinterpError(f"anti-windup options apply to the li controller; '{path}' is {kind}")
-    if default_limits and kind == "li":  # `linterp export`: output limits on by default
-        opts["saturate_output"] = True
-    if opts.get("saturate_output") and "limits" not in opts:
-        opts["limits"] = plant_limits(meta["config"])
+    opts = _export_options(options, kind, meta["config"], path)
     spec = ExportSpec(
         kind=kind,
         source=str(path),
