@@ -120,8 +120,9 @@ def resolve_run(
     """The :class:`RunSpec` of ``cfg`` with the given overrides, every value checked."""
     p = check_count("p", p, 0, MAX_P)
     n = check_count("n", cfg.get("tuning.n") if n is None else n, 1, MAX_N)
-    # the tables store the seed as int64 (the history's seed column): at most 2^63 - 1
-    seed = check_count("seed", cfg.get("tuning.seed") if seed is None else seed, 0, 2**63 - 1)
+    seed = check_count("seed", cfg.get("tuning.seed") if seed is None else seed, 0)
+    if seed >= 2**63:  # the tables store it as int64 (the history's seed column)
+        raise LinterpError(f"seed must be an integer >= 0 and < 2^63; got {seed}", param="seed")
     fam = family(cfg.get("controller.name") if controller is None else controller)
     v_law = _v_law(fam, p, cfg.get("controller.v_law") if v_law is None else v_law, v_law)
     jobs = check_count("jobs", jobs)
