@@ -20,7 +20,14 @@ from pathlib import Path
 
 from .errors import LinterpError, WriteFailed
 
-__all__ = ["atomic_path", "ensure_writable_dir", "ensure_writable_file", "locked_dir"]
+__all__ = [
+    "atomic_path",
+    "ensure_writable_dir",
+    "ensure_writable_file",
+    "locked_dir",
+    "staged_dir",
+    "temp_prefix",
+]
 
 
 def _probe(path: Path, what: str) -> os.stat_result | None:
@@ -32,6 +39,13 @@ def _probe(path: Path, what: str) -> os.stat_result | None:
         return None
     except OSError as exc:
         raise LinterpError(f"{what} '{path}': {exc.strerror}", param=what) from None
+
+
+def temp_prefix(name: str) -> str:
+    """``.{name}.`` with the name cut to 80 bytes (whole characters): a temporary file's
+    name stays far below the 255-byte limit whatever the script of the name."""
+    cut = name.encode()[:80].decode(errors="ignore")
+    return f".{cut}."
 
 
 def _same_device(a: str | Path, b: str | Path) -> bool:
@@ -71,7 +85,7 @@ def atomic_path(
     if tmp_dir is not None and _same_device(tmp_dir, target.parent):
         where = Path(tmp_dir)
     try:
-        fd, tmp = tempfile.mkstemp(dir=where, prefix=f".{target.name[:80]}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(dir=where, prefix=temp_prefix(target.name), suffix=".tmp")
     except OSError as exc:
         if not wrap_errors:
             raise
@@ -121,7 +135,7 @@ def ensure_writable_file(path: str | Path, what: str = "out") -> Path:
     # os.access trusts the permission bits (always "yes" for root) and knows nothing of
     # read-only mounts or /proc: prove it with the very temporary file a write would make
     try:
-        fd, probe = tempfile.mkstemp(dir=parent, prefix=f".{f.name[:80]}.", suffix=".probe")
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=temp_prefix(f.name), suffix=".probe")
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
@@ -151,3 +165,45 @@ def locked_dir(path: str | Path, what: str = "out", holder: str = "another linte
         yield Path(path)
     finally:
         os.close(fd)
+
+
+@contextlib.contextmanager
+def staged_dir(out: str | Path, what: str = "out"):
+    """One transaction for the several files of one command: yield a hidden staging
+    directory inside ``out``; on success every file in it is renamed into ``out`` (its
+    subdirectories kept), on any failure the staging directory is removed, and so is
+    ``out`` when this call created it and it is still empty. A full disk therefore
+    leaves either all the files or none of them."""
+    import shutil
+
+    out = Path(out)
+    created = _probe(out, what) is None
+    ensure_writable_dir(out, what)
+    try:
+        stage = Path(tempfile.mkdtemp(prefix=".linterp-stage-", dir=out))
+    except OSError as exc:
+        raise WriteFailed(f"cannot write {what} '{out}': {exc.strerror}") from None
+    try:
+        yield stage
+        _commit(stage, out)
+    except BaseException as exc:
+        if created:
+            with contextlib.suppress(OSError):
+                shutil.rmtree(stage)
+                out.rmdir()  # only if nothing else appeared in it meanwhile
+        if isinstance(exc, OSError):
+            raise WriteFailed(f"cannot write {what} '{out}': {exc.strerror or exc}") from None
+        raise
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _commit(stage: Path, out: Path) -> None:
+    """Rename every file of ``stage`` to the same place under ``out`` (no data copied)."""
+    os.chmod(stage, 0o777 & ~_umask())
+    for src in sorted(stage.rglob("*")):
+        dst = out / src.relative_to(stage)
+        if src.is_dir():
+            dst.mkdir(exist_ok=True)
+        else:
+            os.replace(src, dst)

@@ -29,6 +29,7 @@ from typer.testing import CliRunner
 from linterp.cli import app
 from linterp.io.results import META_KEY, write_tune
 from linterp.scenario.config import load_config
+from linterp.scenario.sets import SETS_DIR
 from linterp.tuning.montecarlo import tune
 
 runner = CliRunner()
@@ -113,6 +114,115 @@ def _lying_results(w: Path, good: Path) -> None:
     shutil.copy(good, d / "tune_li_lsq_p1.parquet")
 
 
+def _plots(w: Path) -> None:
+    """plot/: saved runs that are broken, and one good run saved under a figure's name."""
+    d = w / "plot"
+    d.mkdir()
+    head = "t,x,y,theta,x_ref,y_ref,V,W\n"
+    row = "0.1,0,0,0,0,0,0,0\n"
+    for name, body in {
+        "empty.csv": b"",
+        "header.csv": head.encode(),
+        "one.csv": (head + row).encode(),
+        "binary.csv": os.urandom(2000),
+        "nul.csv": (head + "0,0\x00,0,0,0,0,0,0\n" + row).encode(),
+        "nan.csv": (head + "0,nan,0,0,0,0,0,0\n" + row).encode(),
+        "garbage.parquet": os.urandom(3000),
+    }.items():
+        (d / name).write_bytes(body)
+    sim = ["simulate", "--p", "1", "--roots", "0.9,0.9", *G, "--set", "simulation.n_steps=20"]
+    r = runner.invoke(app, [a.replace("{W}", str(w)) for a in [*sim, "--out", f"{d}/run.parquet"]])
+    assert r.exit_code == 0, r.output
+    t = pq.read_table(d / "run.parquet")
+    meta = json.loads(t.schema.metadata[META_KEY])
+    for name, raw in {
+        "not_json": b"{not json",
+        "list": b"[1]",
+        "soon": json.dumps(meta | {"diverged_at": "soon"}).encode(),
+    }.items():
+        pq.write_table(t.replace_schema_metadata({META_KEY: raw}), d / f"{name}.parquet")
+    shutil.copy(d / "run.parquet", d / "run.png")
+
+
+def _kinds(w: Path, good: Path) -> None:
+    """kinds/: copies of a good table with other names, damaged, and linterp's other kinds
+    of table (a robust run's three tables, an exported gains table)."""
+    d = w / "kinds"
+    d.mkdir()
+    table = pq.read_table(good)
+    meta = json.loads(table.schema.metadata[META_KEY])
+    cfg = meta["config"]
+
+    def put(name, tab=table, new_meta=None):
+        if new_meta is not None:
+            tab = tab.replace_schema_metadata({META_KEY: json.dumps(new_meta).encode()})
+        pq.write_table(tab, d / name)
+
+    def col(name, values):
+        i = table.column_names.index(name)
+        return table.set_column(i, name, pa.array(values, type=table.schema.field(name).type))
+
+    cost = table.column("cost").to_pylist()
+    for c in ("K1", "cost", "sim"):
+        put(f"no_{c}.parquet", table.drop([c]))
+    put("zero.parquet", table.slice(0, 0))
+    put("config_empty.parquet", new_meta=meta | {"config": {}})
+    put("ts_fast.parquet", new_meta=meta | {"config": cfg | {"simulation": cfg["simulation"]
+                                                              | {"Ts": "fast"}}})  # fmt: skip
+    put("draws_zz.parquet", new_meta=meta | {"draw_columns": ["r1", "zz"]})
+    put("nan_cost.parquet", col("cost", [float("nan"), *cost[1:]]))
+    put("neg_cost.parquet", col("cost", [-1.0, *cost[1:]]))
+    put("nan_gain.parquet", col("K1", [float("nan"), *table.column("K1").to_pylist()[1:]]))
+    put("dup_sims.parquet", col("sim", [0, 0, 1, 2]))
+    put("sims_10.parquet", col("sim", [10, 11, 12, 13]))
+    put("diverged_finite.parquet", col("status", ["diverged", "ok", "ok", "ok"]))
+    put("nan_root.parquet", col("r1", [float("nan"), *table.column("r1").to_pylist()[1:]]))
+    put("gains_lie.parquet", col("K1", [v * 1.01 for v in table.column("K1").to_pylist()]))
+    (w / "userdir").mkdir()
+    (w / "userdir" / "README.md").write_text("the user's own notes\n")
+    for case in ("nan_cost", "neg_cost", "nan_gain", "dup_sims", "diverged_finite"):
+        (w / "res" / f"k_{case}").mkdir()
+        shutil.copy(d / f"{case}.parquet", w / "res" / f"k_{case}" / "tune_li_lsq_p1.parquet")
+    _plots(w)
+    _robust_inputs(w, good)
+
+
+def _robust_inputs(w: Path, good: Path) -> None:
+    """rob/: a robust run's three tables; res/robust_*/: bad robust report inputs; rres/:
+    candidates for `experiment --gains robust`; configs/set_*.toml: bad set names."""
+    rob = [*G, "--out", f"{w}/rob", "--scenario-set", "nominal", "--n-scenarios", "2"]
+    r = runner.invoke(app, [a.replace("{W}", str(w)) for a in ["robust", "--p", "1", *FAST, *rob]])
+    assert r.exit_code == 0, r.output
+    cand = pq.read_table(w / "rob" / "tune_nominal_li_p1_candidates.parquet")
+    (w / "rres" / "robust").mkdir(parents=True)  # what `experiment --gains robust` reads
+    pq.write_table(cand, w / "rres" / "robust" / "tune_robust_li_p1_candidates.parquet")
+    text = (SETS_DIR / "nominal.toml").read_text()
+    (w / "configs" / "set_binary.toml").write_bytes(os.urandom(600))
+    for case, old_new in {
+        "params_nested": ('parameters = ["p3dx-laser"]', 'parameters = [["p3dx-laser"]]'),
+        "speeds_bools": ("speeds = [0.28284271247461906, 0.0]", "speeds = [true, false]"),
+    }.items():
+        assert old_new[0] in text
+        (w / "configs" / f"set_{case}.toml").write_text(text.replace(*old_new))
+    for case, name in {"slash": "a/b", "long": "s" * 300, "control": "a\x1bb"}.items():
+        body = text.replace('name = "nominal"', f"name = {json.dumps(name)}")
+        assert body != text
+        (w / "configs" / f"set_{case}.toml").write_text(body)
+    for case, files in {
+        "not_json": {"validate_x.json": b"{not json"},
+        "no_parquet": {"validate_x.json": b'{"label": "x"}'},
+        "no_mean": {"tune_nominal_li_p1_candidates.parquet": cand.drop(["mean"])},
+    }.items():
+        r = w / "res" / f"robust_{case}"
+        (r / "robust").mkdir(parents=True)
+        shutil.copy(good, r / "tune_li_lsq_p1.parquet")
+        for name, body in files.items():
+            if isinstance(body, bytes):
+                (r / "robust" / name).write_bytes(body)
+            else:
+                pq.write_table(body, r / "robust" / name)
+
+
 @pytest.fixture(scope="module")
 def world(tmp_path_factory):
     w = tmp_path_factory.mktemp("world")
@@ -147,6 +257,7 @@ def world(tmp_path_factory):
     res = tune(cfg, 1, n=4, backend="sequential")
     good = write_tune(res, w / "good")
     _lying_results(w, good)
+    _kinds(w, good)
     out = w / "out"  # a finished table that no refused command may touch
     write_tune(tune(cfg, 0, n=4, backend="sequential"), out)
     ck = w / "ckpt"  # an unfinished run of p = 1, n = 4, chunks of 2
@@ -181,6 +292,14 @@ X = ["export", "--out", "{W}/exported"]
 VG = ["validate", "--scenario-set", "nominal", "--n-scenarios", "2", "--out", "{W}/val", "--gains"]
 VG0 = ["validate", "--n-scenarios", "2", "--gains", "{W}/good/tune_li_lsq_p1.parquet"]
 V = [*VG, "{W}/good/tune_li_lsq_p1.parquet"]  # a validate that would otherwise run
+
+
+K = "{W}/kinds"
+GOOD = "{W}/good/tune_li_lsq_p1.parquet"
+MATRIX = "{W}/rob/tune_nominal_li_p1_matrix.parquet"
+HISTORY = "{W}/rob/tune_nominal_li_p1_history.parquet"
+SG = ["simulate", *G, "--gains"]
+VG1 = ["validate", "--scenario-set", "nominal", "--n-scenarios", "2", "--gains"]
 
 
 def _set(key_value: str, fragment: str | None = None):
@@ -537,6 +656,125 @@ CASES = {
     "robust-reach-negative": ([*R, "--reach-distance", "-3"], "--reach-distance"),
     "robust-objective-bad": ([*R, "--objective", "cvar:1.5"], "--objective"),
     "validate-out-file": ([*VG0, "--scenario-set", "nominal", "--out", "{W}/afile"], "--out"),
+    # ---- one reader for every kind of table (issue 21, item 1) -----------------------
+    "kinds-export-renamed-no-gain": ([*X, "--from", f"{K}/no_K1.parquet"], "K1"),
+    "kinds-export-renamed-no-cost": ([*X, "--from", f"{K}/no_cost.parquet"], "cost"),
+    "kinds-export-renamed-no-sim": ([*X, "--from", f"{K}/no_sim.parquet"], "sim"),
+    "kinds-compare-renamed-no-cost": (["compare", GOOD, f"{K}/no_cost.parquet"], "cost"),
+    "kinds-simulate-renamed-no-cost": ([*SG, f"{K}/no_cost.parquet"], "cost"),
+    "kinds-validate-renamed-no-cost": ([*VG1, f"{K}/no_cost.parquet"], "cost"),
+    "kinds-compare-zero-rows": (["compare", GOOD, f"{K}/zero.parquet"], "0 rows"),
+    "kinds-simulate-zero-rows": ([*SG, f"{K}/zero.parquet"], "0 rows"),
+    "kinds-plot-zero-rows": (["plot", f"{K}/zero.parquet", "--out", "{W}/z.png"], "0 rows"),
+    "kinds-export-matrix": ([*X, "--from", MATRIX], "cost matrix"),
+    "kinds-compare-matrix": (["compare", GOOD, MATRIX], "cost matrix"),
+    "kinds-simulate-matrix": ([*SG, MATRIX], "cost matrix"),
+    "kinds-simulate-history": ([*SG, HISTORY], "search history"),
+    "kinds-validate-matrix": ([*VG1, MATRIX], "cost matrix"),
+    "kinds-export-config-empty": ([*X, "--from", f"{K}/config_empty.parquet"], "config"),
+    "kinds-export-ts-fast": ([*X, "--from", f"{K}/ts_fast.parquet"], "simulation.Ts"),
+    "kinds-simulate-draw-columns": ([*SG, f"{K}/draws_zz.parquet"], "draw_columns"),
+    "kinds-compare-directory": (["compare", GOOD, "{W}/good"], "directory"),
+    "kinds-simulate-directory": ([*SG, "{W}/good"], "directory"),
+    "kinds-export-directory": ([*X, "--from", "{W}/good"], "directory"),
+    "kinds-report-nan-cost": ([*RP, "{W}/res/k_nan_cost"], "NaN"),
+    "kinds-report-negative-cost": ([*RP, "{W}/res/k_neg_cost"], "negative"),
+    "kinds-report-nan-gain": ([*RP, "{W}/res/k_nan_gain"], "K1"),
+    "kinds-report-duplicated-sims": ([*RP, "{W}/res/k_dup_sims"], "more than once"),
+    "kinds-report-diverged-finite": ([*RP, "{W}/res/k_diverged_finite"], "diverged"),
+    "kinds-compare-nan-cost": (["compare", GOOD, f"{K}/nan_cost.parquet"], "NaN"),
+    "kinds-simulate-sim-not-a-row": ([*SG, f"{K}/sims_10.parquet", "--sim", "1"], "10..13"),
+    "kinds-simulate-gains-and-p": ([*SG, GOOD, "--p", "2"], "--p"),
+    "kinds-simulate-gains-and-roots": ([*SG, GOOD, "--roots", "0.9,0.9"], "--roots"),
+    "kinds-report-robust-json-not-json": ([*RP, "{W}/res/robust_not_json"], "validate_x.json"),
+    "kinds-report-robust-json-alone": ([*RP, "{W}/res/robust_no_parquet"], "validate_x.parquet"),
+    "kinds-report-robust-no-mean": ([*RP, "{W}/res/robust_no_mean"], "mean"),
+    # ---- export: wrong answers accepted with exit 0 (item 9), data lost (item 7) --------
+    "export-nan-root": ([*X, "--from", f"{K}/nan_root.parquet", "--lang", "json"], "r1"),
+    "export-negative-cost": ([*X, "--from", f"{K}/neg_cost.parquet", "--lang", "json"], "neg"),
+    "export-duplicated-sims": ([*X, "--from", f"{K}/dup_sims.parquet"], "more than once"),
+    "export-sim-nan-cost": ([*X, "--from", f"{K}/nan_cost.parquet", "--sim", "0"], "NaN"),
+    "export-gains-not-of-roots": ([*X, "--from", f"{K}/gains_lie.parquet"], "roots give"),
+    "simulate-gains-not-of-roots": ([*SG, f"{K}/gains_lie.parquet"], "roots give"),
+    "export-precision-json": (
+        [*X, "--from", GOOD, "--lang", "json", "--precision", "float"],
+        "--precision",
+    ),
+    "export-node-name-bad": (
+        [*X, "--from", GOOD, "--lang", "yaml", "--node-name", "/ns//node"],
+        "--node-name",
+    ),
+    "export-node-name-not-yaml": ([*X, "--from", GOOD, "--node-name", "n"], "--node-name"),
+    "export-lang-flag": ([*X, "--from", GOOD, "--lang", "rust"], "--lang"),
+    "export-out-not-empty": (
+        ["export", "--from", GOOD, "--out", "{W}/userdir", "--lang", "json"],
+        "--overwrite",
+    ),
+    "robust-max-saturated-share-nan": (
+        [*R, *FAST, "--max-saturated-share", "nan"],
+        "--max-saturated-share",
+    ),
+    "robust-max-saturated-share-negative": (
+        [*R, *FAST, "--max-saturated-share", "-1"],
+        "--max-saturated-share",
+    ),
+    # ---- plot of a bad run (item 2) ----------------------------------------------------
+    **{
+        f"plot-{name.replace('.', '-')}": (
+            ["plot", f"{{W}}/plot/{name}", "--out", "{W}/p.png"],
+            frag,
+        )
+        for name, frag in [
+            ("empty.csv", "empty.csv"),
+            ("header.csv", "0 samples"),
+            ("one.csv", "1 samples"),
+            ("binary.csv", "binary.csv"),
+            ("nul.csv", "nul.csv"),
+            ("nan.csv", "'x'"),
+            ("garbage.parquet", "garbage.parquet"),
+            ("not_json.parquet", "not JSON"),
+            ("list.parquet", "list"),
+            ("soon.parquet", "diverged_at"),
+        ]
+    },
+    "plot-overwrites-its-input": (["plot", "{W}/plot/run.png"], "the run itself"),
+    "plot-directory": (["plot", "{W}/plot"], "is a directory"),
+    # ---- refusals that leave files (item 5), seeds (item 4), names (items 3, 11) ------
+    "exp-gains-robust-out-file": (
+        [
+            "experiment",
+            "square",
+            "--gains",
+            "robust",
+            "--results",
+            "{W}/rres",
+            "--out",
+            "{W}/afile",
+        ],
+        "--out",
+    ),
+    "tune-seed-2-63": ([*T, *FAST, "--seed", str(2**63)], "--seed"),
+    "robust-seed-2-63": ([*R, *FAST, "--seed", str(2**63)], "--seed"),
+    "validate-label-control": ([*V, "--label", "a\x1b[31mb"], "--label"),
+    "validate-set-name-slash": ([*VG0, "--scenario-set", "{W}/configs/set_slash.toml"], "set.name"),
+    "validate-set-name-long": ([*VG0, "--scenario-set", "{W}/configs/set_long.toml"], "set.name"),
+    "validate-set-name-control": (
+        [*VG0, "--scenario-set", "{W}/configs/set_control.toml"],
+        "set.name",
+    ),
+    "validate-set-binary": ([*VG0, "--scenario-set", "{W}/configs/set_binary.toml"], "UTF-8"),
+    "validate-set-params-nested": (
+        [*VG0, "--scenario-set", "{W}/configs/set_params_nested.toml"],
+        "plant.parameters",
+    ),
+    "validate-set-speeds-bools": (
+        [*VG0, "--scenario-set", "{W}/configs/set_speeds_bools.toml"],
+        "initial.speeds",
+    ),
+    "robust-set-name-slash": (
+        [*R[:-1], "{W}/configs/set_slash.toml", *FAST, "--n-scenarios", "2"],
+        "set.name",
+    ),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

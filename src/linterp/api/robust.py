@@ -48,10 +48,10 @@ def robust_tune(
     the other options as for ``linterp robust``. Three tables per p in ``out``
     (:func:`~linterp.io.names.robust_stem`); one RobustRun per p is returned;
     ``on_start(spec)`` hears each p's run before it starts."""
-    from .._files import ensure_writable_dir
-    from ..tuning.robust_tune import run_robust
+    from .._files import ensure_writable_dir, locked_dir
 
     ps = ps_of(p)
+    _check_share(max_saturated_share)
     cfg = config_of(config, sets, root_box(roots))
     sset, obj, options = _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios,
                                       backend)  # fmt: skip
@@ -64,7 +64,18 @@ def robust_tune(
                      max_saturated_share=max_saturated_share,
                      max_reversing_share=max_reversing_share)  # fmt: skip
     out_dir = ensure_writable_dir(out)
-    stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
+    # one run per --out: the check of existing tables and their writing under one lock
+    with locked_dir(out_dir, "out", "another 'linterp robust'"):
+        stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
+        return _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress,
+                         on_result, on_start)  # fmt: skip
+
+
+def _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress, on_result,
+              on_start):  # fmt: skip
+    """:func:`~linterp.tuning.robust_tune.run_robust` for each p, one progress bar each."""
+    from ..tuning.robust_tune import run_robust
+
     runs = []
     for spec, stem in zip(specs, stems, strict=True):
         _ = on_start is not None and on_start(spec)  # the run's line, before its work
@@ -90,6 +101,20 @@ def tuning_window(text: str):
             param="window",
         )
     return w
+
+
+def _check_share(share) -> None:
+    """``max_saturated_share`` is a share of the samples: a number in [0, 1] (NaN fails
+    the range test), or None."""
+    from ..errors import LinterpError
+
+    if share is None:
+        return
+    if isinstance(share, bool) or not isinstance(share, int | float) or not 0 <= share <= 1:
+        raise LinterpError(
+            f"max_saturated_share must be a number in [0, 1]; got {share!r}",
+            param="max_saturated_share",
+        )
 
 
 def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Path]:

@@ -58,7 +58,13 @@ AwOpt = Annotated[
 LimitsOpt = Annotated[
     str | None, typer.Option(help="V_max,W_max in m/s, rad/s (conditional, saturation).")
 ]
-SatOpt = Annotated[bool, typer.Option("--saturate-output", help="Clip (V, W) to --limits.")]
+SatOpt = Annotated[
+    bool | None,
+    typer.Option(
+        "--saturate-output/--no-output-limits",
+        help="Clip (V, W) to --limits (default: on, at the tuned plant's limits).",
+    ),
+]
 NodeOpt = Annotated[
     str | None, typer.Option(help="ROS 2 node name of --lang yaml (default: stem).")
 ]
@@ -71,21 +77,25 @@ def export(
     best: BestOpt = False,
     sim: Annotated[int | None, typer.Option(help="Export this simulation of the table.")] = None,
     lang: LangOpt = "c",
-    precision: Annotated[str, typer.Option(help="double | float (C only).")] = "double",
+    precision: Annotated[str | None, typer.Option(help="double (default) | float; C only.")] = None,
     antiwindup: AwOpt = None,
     limits: LimitsOpt = None,
     clamp: Annotated[float | None, typer.Option(help="Bound of antiwindup=clamp (m, rad).")] = None,
     gate: Annotated[float | None, typer.Option(help="Gate in m of antiwindup=conditional.")] = None,
-    saturate_output: SatOpt = False,
+    saturate_output: SatOpt = None,
     node_name: NodeOpt = None,
     check: CheckOpt = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Write into a --out that holds other files.")
+    ] = False,
 ):
     """Export a tuned controller: C99 code with golden vectors, or its gains alone."""
     from linterp.export.api import export as run
 
     res, proc = run(table=from_, out=out, sim=sim, best=best, lang=lang, precision=precision,
                     antiwindup=antiwindup, limits=_limits(limits), clamp=clamp, gate=gate,
-                    saturate_output=saturate_output, node_name=node_name, check=check)  # fmt: skip
+                    saturate_output=saturate_output, node_name=node_name, check=check,
+                    overwrite=overwrite)  # fmt: skip
     typer.echo(_summary(res))
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)

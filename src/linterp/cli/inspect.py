@@ -59,26 +59,58 @@ def _list_scenario_sets() -> None:
     )
 
 
-def _run_result(path: Path):
+_RUN_COLUMNS = ("t", "x", "y", "theta", "x_ref", "y_ref", "V", "W")
+
+
+def _read_csv(path: Path):
+    """A saved run's CSV, or one line saying why it is not one."""
+    import pandas as pd
+
+    try:
+        return pd.read_csv(path)
+    except Exception as exc:  # empty, binary, NUL bytes, ragged rows: pandas' own types
+        raise LinterpError(f"run '{path}' is not a readable CSV: {exc}", param="run") from None
+
+
+def _check_run(path: Path, df, meta: dict) -> None:
+    """The columns of ``simulate --out`` as finite numbers (V, W may be NaN at the last
+    sample, where no command is applied), two samples at least, and metadata of the
+    right types."""
+    import numpy as np
+    import pandas as pd
+
+    missing = [c for c in _RUN_COLUMNS if c not in df.columns]
+    if missing:
+        raise LinterpError(
+            f"run '{path}' lacks columns {missing} (a saved run has those of "
+            "'linterp simulate --out')",
+            param="run",
+        )
+    if len(df) < 2:
+        raise LinterpError(
+            f"run '{path}' has {len(df)} samples; a run needs 2 at least", param="run"
+        )
+    for c in _RUN_COLUMNS:
+        if not pd.api.types.is_numeric_dtype(df[c]):
+            raise LinterpError(f"run '{path}': column '{c}' is not numbers", param="run")
+        v = df[c].to_numpy(float)[: -1 if c in ("V", "W") else None]
+        if not np.isfinite(v).all():
+            raise LinterpError(f"run '{path}': column '{c}' is not finite everywhere", param="run")
+    for key, kind in (("diverged_at", int), ("window_start", int), ("cost", float),
+                      ("legend", str)):  # fmt: skip
+        v = meta.get(key)
+        ok = isinstance(v, kind) or (kind is float and isinstance(v, int))
+        if v is not None and (not ok or isinstance(v, bool)):
+            raise LinterpError(f"run '{path}': metadata '{key}' is {v!r}", param="run")
+
+
+def _run_result(path: Path, df, meta: dict):
     """A :class:`SimulationResult` of one saved run (its per-step table)."""
     import numpy as np
 
     from ..core.engine import SimulationResult
-    from ..io.results import read_frame
 
-    if path.suffix.lower() == ".csv":
-        import pandas as pd
-
-        df, meta = pd.read_csv(path), {}
-    else:
-        df, meta = read_frame(path)
-    need = {"t", "x", "y", "theta", "x_ref", "y_ref", "V", "W"}
-    if not need <= set(df.columns):
-        raise LinterpError(
-            f"run '{path}' lacks columns {sorted(need - set(df.columns))} (a saved run has "
-            "those of 'linterp simulate --out')",
-            param="run",
-        )
+    _check_run(path, df, meta)
     n = len(df) - 1
     div = int(meta.get("diverged_at", -1))
     cost = float(meta.get("cost", df["cum_cost"].iloc[-1] if "cum_cost" in df else np.nan))
@@ -99,6 +131,19 @@ def _run_result(path: Path):
     ), meta
 
 
+def _check_plot_paths(run: Path, target: Path) -> None:
+    import os
+
+    if run.is_dir():
+        raise LinterpError(f"run '{run}' is a directory; give a saved run file", param="run")
+    if not run.is_file():
+        raise LinterpError(f"run '{run}' does not exist", param="run")
+    if target.exists() and os.path.samefile(run, target):
+        raise LinterpError(
+            f"out '{target}' is the run itself; give another figure file", param="out"
+        )
+
+
 def plot(
     run: Annotated[Path, typer.Argument(help="A saved run (.parquet/.csv) or a tuning table.")],
     out: Annotated[
@@ -107,25 +152,23 @@ def plot(
 ):
     """Plot a saved run (path, errors, commands) or a tuning table's costs (Fig. 2 style)."""
     from .._files import ensure_writable_file
+    from ..io.kinds import read_table
     from ..report.plots import fig2, figure_format, plot_run
 
-    if not run.is_file():
-        raise LinterpError(f"run '{run}' does not exist", param="run")
     target = out or run.with_suffix(".png")
+    _check_plot_paths(run, target)
     figure_format(target, "--out")
     ensure_writable_file(target)
-    if run.suffix.lower() == ".parquet":
-        import pyarrow.parquet as pq
-
-        names = pq.read_schema(run).names
-        if "sim" in names and "cost" in names and "x" not in names:  # a tuning table
-            from ..io.results import read_tune
-
-            df, meta = read_tune(run)
+    if run.suffix.lower() == ".csv":
+        df, meta = _read_csv(run), {}
+    else:
+        table = read_table(run, ("montecarlo", "search", "run", "experiment"), "run")
+        df, meta = table.df, table.meta
+        if table.kind.name in ("montecarlo", "search"):  # a tuning table: Fig. 2 of its costs
             title = f"{run.name}: controller {meta['controller']}, v_law {meta['v_law']}"
-            typer.echo(f"wrote {fig2({meta['p']: df['cost'].to_numpy()}, target, title)}")
+            typer.echo(f"wrote {fig2({meta['p']: table.costs()}, target, title)}")
             return
-    res, meta = _run_result(run)
+    res, meta = _run_result(run, df, meta)
     title = meta.get("legend") or run.name
     typer.echo(f"wrote {plot_run(res, target, title=title)}")
 
@@ -145,7 +188,8 @@ def _row(label: str, cost) -> str:
     import numpy as np
 
     fin = cost[np.isfinite(cost)]
-    q1, med, q3 = np.percentile(cost, [25, 50, 75]) if cost.size else (np.nan,) * 3
+    with np.errstate(invalid="ignore"):  # all +inf: inf - inf inside the interpolation
+        q1, med, q3 = np.percentile(cost, [25, 50, 75]) if cost.size else (np.nan,) * 3
     best = f"{fin.min():.4g}" if fin.size else "inf"
     return (
         f"  {label:<30} n={cost.size:<6} diverged={cost.size - fin.size:<5} "
@@ -163,7 +207,7 @@ def compare(
 
     Each file is tested against the first: Mann–Whitney U (two-sided) and the
     Vargha–Delaney A12; both are rank based, so diverged runs count as the worst costs."""
-    from ..io.results import read_tune
+    from ..io.kinds import read_table
 
     if len(files) < 2:
         raise LinterpError("compare needs at least two tuning files", param="files")
@@ -173,10 +217,11 @@ def compare(
 
         figure_format(plot, "--plot")
         ensure_writable_file(plot, "--plot")
-    tables = {f: read_tune(f) for f in files}
-    costs = {f: df["cost"].to_numpy(float) for f, (df, _) in tables.items()}
+    accept = ("montecarlo", "search", "candidates")
+    tables = {f: read_table(f, accept, "files") for f in files}
+    costs = {f: t.costs() for f, t in tables.items()}
     labels = unique_labels(files)
-    kinds = {f: cost_kind(meta) for f, (_, meta) in tables.items()}
+    kinds = {f: cost_kind(t.meta, t.objective) for f, t in tables.items()}
     if len(set(kinds.values())) > 1:
         typer.echo(
             "warning: the files' costs are different quantities ("
@@ -207,10 +252,13 @@ def unique_labels(files: list[Path]) -> dict[Path, str]:
     return {f: str(f) for f in files}
 
 
-def cost_kind(meta: dict) -> str:
-    """What a table's ``cost`` column holds: C^Φ of eq. (25) (a tuning table), or a
-    robust objective over scenarios (a gains file exported from robust tuning)."""
+def cost_kind(meta: dict, column: str = "cost") -> str:
+    """What a table's compared column holds: C^Φ of eq. (25) (a tuning table), or a
+    robust objective over scenarios (a gains file exported from robust tuning, or a
+    candidates table's ``objective``)."""
     obj = meta.get("exported_objective")
+    if obj is None and column == "objective":
+        obj = meta.get("objective", "objective")
     return "C^Φ" if obj is None else f"{obj} of the per-scenario {meta.get('cost', 'reach')} cost"
 
 

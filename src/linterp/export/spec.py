@@ -99,21 +99,22 @@ class ExportSpec:
         )
 
 
-def _pick_row(df, sim: int | None, best: bool | None, path) -> int:
-    """Row index of the requested simulation (``sim``) or of the minimum-cost one."""
+def _pick_row(table, sim: int | None, best: bool | None) -> int:
+    """Row index of the requested simulation (``sim``) or of the best one by the table's
+    own objective (:meth:`~linterp.io.kinds.Table.best_row`: never a NaN)."""
     if sim is not None and best:
-        raise LinterpError("give either --sim N or --best, not both")
+        raise LinterpError("give either --sim N or --best, not both", param="sim")
     if sim is None:
-        cost = df["cost"].to_numpy(dtype=float)
-        if not np.isfinite(cost).any():
-            raise LinterpError(f"results file '{path}' has no run with a finite cost to export")
-        return int(np.argmin(np.where(np.isfinite(cost), cost, np.inf)))
+        return table.best_row()
     if isinstance(sim, bool) or not isinstance(sim, int | np.integer):
-        raise LinterpError(f"sim must be an integer in [0, {len(df) - 1}]; got {sim!r}")
-    rows = np.flatnonzero(df["sim"].to_numpy() == sim)
-    if rows.size != 1:
-        raise LinterpError(f"sim must be one of the table's sims, 0..{len(df) - 1}; got {sim}")
-    return int(rows[0])
+        raise LinterpError(f"sim must be an integer; got {sim!r}", param="sim")
+    sims = table.df["sim"].to_numpy()
+    if not (sims == sim).any():
+        raise LinterpError(
+            f"sim must be one of the table's sims, {sims.min()}..{sims.max()}; got {sim}",
+            param="sim",
+        )
+    return table.row_of_sim(int(sim))
 
 
 def _li_options(options: dict | None) -> dict:
@@ -124,6 +125,30 @@ def _li_options(options: dict | None) -> dict:
     if opts.get("antiwindup", "none") == "none":
         opts.pop("antiwindup", None)
     return {k: v for k, v in opts.items() if v is not None and v is not False}
+
+
+def _export_options(options: dict | None, kind: str, config: dict, path) -> dict:
+    """The LI options of an export; ``saturate_output`` None (``linterp export``'s default)
+    turns the output limits on, at the tuned plant's limits unless ``limits`` is given."""
+    options = dict(options or {})
+    default_limits = "saturate_output" in options and options["saturate_output"] is None
+    opts = _li_options(options)
+    if opts and kind != "li":
+        raise LinterpError(f"anti-windup options apply to the li controller; '{path}' is {kind}")
+    if default_limits and kind == "li":
+        opts["saturate_output"] = True
+    if opts.get("saturate_output") and "limits" not in opts:
+        opts["limits"] = plant_limits(config)
+    return opts
+
+
+def plant_limits(config: dict) -> tuple[float, float]:
+    """(V_max m/s, W_max rad/s) of the tuned scenario's plant: its ``u_max``, ``w_max``,
+    or the Pioneer model's own command limits (0.75 m/s, 1.745 rad/s) where it has none."""
+    from linterp.plants import Pioneer
+
+    plant, ref = config.get("plant", {}), Pioneer()
+    return (float(plant.get("u_max") or ref.u_max), float(plant.get("w_max") or ref.w_max))
 
 
 def _hold_delta(config: dict) -> float:
@@ -157,10 +182,13 @@ def load_spec(
 
     ``best`` None or True picks the minimum-cost row when no ``sim`` is given; ``sim``
     together with ``best=True`` is an error, ``best=False`` without ``sim`` too.
-    ``options`` adds LinearInterpolation anti-windup keywords (li tables only)."""
-    from linterp.io.results import read_tune
 
-    df, meta = read_tune(path)
+    ``options`` adds LinearInterpolation anti-windup keywords (li tables only).
+    """
+    from linterp.io.kinds import GAINS_KINDS, read_table
+
+    table = read_table(path, GAINS_KINDS, "from")
+    df, meta = table.df, table.meta
     kind = meta.get("controller", "li")
     if kind not in KINDS:
         raise LinterpError(
@@ -168,9 +196,9 @@ def load_spec(
         )
     if best is False and sim is None:
         raise LinterpError("give --sim N or --best (the minimum-cost run)")
-    i = _pick_row(df, sim, best, path)
+    i = _pick_row(table, sim, best)
     row = df.iloc[i]
-    if row["status"] != "ok":
+    if "status" in df.columns and row["status"] != "ok":
         raise LinterpError(
             f"sim {int(row['sim'])} of '{path}' diverged at sample {int(row['diverged_at'])}; "
             "export a run that did not diverge"
@@ -182,15 +210,13 @@ def load_spec(
         draw = meta.get("draw_columns") or [f"r{j}" for j in range(1, p + 2)]  # rho, phi: a pair
     else:
         gains = {g: float(row[g]) for g in _gain_names(kind)}
-        draw = [c for c in df.columns if c not in _NOT_DRAWS]
-    opts = _li_options(options)
-    if opts and kind != "li":
-        raise LinterpError(f"anti-windup options apply to the li controller; '{path}' is {kind}")
+        draw = meta.get("draw_columns") or [c for c in df.columns if c not in _NOT_DRAWS]
+    opts = _export_options(options, kind, meta["config"], path)
     spec = ExportSpec(
         kind=kind,
         source=str(path),
         sim=int(row["sim"]),
-        cost=float(row["cost"]),
+        cost=float(row[table.objective]),
         gains=gains,
         draws={c: float(row[c]) for c in draw},
         Ts=float(cfg["simulation"]["Ts"]),

@@ -16,6 +16,7 @@ import numpy as np
 from .._files import atomic_path
 from .._version import __version__
 from ..errors import LinterpError
+from ..io.kinds import read_table
 from ..io.names import (
     ROBUST_SUMMARY,
     ROBUST_VALIDATION_FIGURE,
@@ -25,7 +26,7 @@ from ..io.names import (
     tune_filename,
     validation_glob,
 )
-from ..io.results import read_tune, write_frame
+from ..io.results import write_frame
 from .plots import pyplot, save_figure
 from .windows import windows_markdown
 
@@ -70,12 +71,13 @@ def tuning_rows(directory: str | Path) -> list[dict]:
     """One row per robust tuning file: budget, time, memory, best gains per objective."""
     rows = []
     for f in sorted(Path(directory).glob(robust_candidates_glob())):
-        df, meta = read_tune(f)
+        table = read_table(f, ("candidates",), "directory")
+        df, meta = table.df, table.meta
         best = {}
         for obj in ("mean", "cvar:0.9", "max"):
             col = df[obj].to_numpy(dtype=float)
             if np.isfinite(col).any():
-                b = int(np.argmin(col))
+                b = int(np.argmin(np.where(np.isfinite(col), col, np.inf)))
                 gains = ", ".join(f"{g}={df[g].iloc[b]:.4g}" for g in meta["gain_columns"])
                 best[obj] = (float(col[b]), int(df["sim"].iloc[b]), gains)
             else:
@@ -89,14 +91,30 @@ def tuning_rows(directory: str | Path) -> list[dict]:
     return rows
 
 
+def _validation_summary(path: Path) -> dict:
+    """A ``validate_*.json`` summary, refused in one line if it is not one."""
+    try:
+        s = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise LinterpError(f"validation summary '{path}' cannot be read: {exc}") from None
+    if not isinstance(s, dict) or not isinstance(s.get("label"), str):
+        raise LinterpError(f"validation summary '{path}' is not an object with a label")
+    for key in _INF_KEYS:  # strict JSON writes a diverged run's +inf cost as null
+        if key in s and s[key] is None:
+            s[key] = float("inf")
+    return s
+
+
+# the summary's costs that are +inf when runs diverged (tuning.statistics.validation_summary)
+_INF_KEYS = ("median", "p95", "max", "mean_finite")
+
+
 def validation_rows(directory: str | Path) -> dict[str, dict]:
     """{label: summary} of every validate_*.json, with whole-run and IAE medians added."""
-    import pandas as pd
-
     out = {}
     for f in sorted(Path(directory).glob(validation_glob())):
-        s = json.loads(f.read_text())
-        table = pd.read_parquet(f.with_suffix(".parquet"))
+        s = _validation_summary(f)
+        table = read_table(f.with_suffix(".parquet"), ("validation",), "directory").df
         for col in ("cost_whole", "iae"):
             v = table[col].to_numpy(dtype=float)
             s[f"{col}_median"] = float(np.quantile(v, 0.5, method="higher"))
@@ -293,7 +311,8 @@ def export_best_gains(
     reads like a Table 1 tuning file; its ``cost`` column holds the objective value."""
     import pandas as pd
 
-    df, meta = read_tune(candidates)
+    table = read_table(candidates, ("candidates",), "candidates")
+    df, meta = table.df, table.meta
     if objective not in df.columns:
         raise LinterpError(
             f"objective {objective!r} is not a column of '{candidates}'", param="objective"
@@ -304,7 +323,7 @@ def export_best_gains(
             f"candidates '{candidates}' has no feasible candidate under {objective}",
             param="candidates",
         )
-    b = int(np.argmin(col))
+    b = int(np.argmin(np.where(np.isfinite(col), col, np.inf)))  # a NaN is never the best
     row = {c: [df[c].iloc[b]] for c in ["sim", *meta["draw_columns"], *meta["gain_columns"]]}
     row.update(cost=[col[b]], status=["ok"], diverged_at=[-1])
     # the linterp that computed the candidates (older tables did not record it) and the

@@ -380,9 +380,11 @@ def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
             param="scenario_set",
         )
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise LinterpError(f"scenario set '{path}' is not valid TOML: {exc}") from None
+    except (UnicodeDecodeError, OSError) as exc:  # a binary file, a directory …
+        raise LinterpError(f"scenario set '{path}' cannot be read as UTF-8 text: {exc}") from None
     sset = parse_scenario_set(data, base=path.parent, source=str(path))
     check_held_out(sset)
     return sset
@@ -410,6 +412,25 @@ def _number(key: str, v, low: float, high: float, low_open: bool = False) -> flo
     return float(v)
 
 
+# the longest set name: it goes into file names (tune_{set}_{controller}_p{p}_…_candidates
+# .parquet) that must stay within the 255 bytes a file system allows
+SET_NAME_MAX = 100
+
+
+def _set_name(name) -> str:
+    """``set.name``: a non-empty plain file-name part, printable, at most 100 bytes."""
+    if not isinstance(name, str) or not name:
+        raise LinterpError("scenario set key 'set.name' must be a non-empty string")
+    bad = not name.isprintable() or "/" in name or "\\" in name or name in (".", "..")
+    if bad or len(name.encode()) > SET_NAME_MAX:
+        raise LinterpError(
+            f"scenario set key 'set.name' must be printable, without '/', and at most "
+            f"{SET_NAME_MAX} bytes (it names the output files); got {name[:40]!r}"
+            + ("…" if len(name) > 40 else "")
+        )
+    return name
+
+
 def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> ScenarioSet:
     """Validate a scenario-set table (the parsed TOML); errors name the key and range."""
     unknown = sorted(set(data) - _TOP)
@@ -418,9 +439,7 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
             f"scenario set section '{unknown[0]}' is unknown; allowed: {', '.join(sorted(_TOP))}"
         )
     s, ini, pl, di = (_section(data, k) for k in ("set", "initial", "plant", "disturbance"))
-    name = s.get("name")
-    if not isinstance(name, str) or not name:
-        raise LinterpError("scenario set key 'set.name' must be a non-empty string")
+    name = _set_name(s.get("name"))
     if "compose" in s:
         return _composed(data, s, base, source)
     Ts = _number("set.Ts", s.get("Ts", 0.1), 0.0, 10.0, low_open=True)
@@ -432,7 +451,7 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
     if (
         not isinstance(params, list)
         or not params
-        or any(p not in PIONEER_PARAMETERS for p in params)
+        or any(not isinstance(p, str) or p not in PIONEER_PARAMETERS for p in params)
     ):
         raise LinterpError(
             f"scenario set key 'plant.parameters' must be a list of {sorted(PIONEER_PARAMETERS)}; got {params!r}"
@@ -563,7 +582,8 @@ def _speeds(v) -> tuple | None:
     if v is None:
         return None
     ok = isinstance(v, list) and len(v) == 2
-    if not ok or not all(isinstance(x, int | float) and math.isfinite(x) for x in v):
+    numbers = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+    if not numbers or not all(math.isfinite(x) for x in v):
         raise LinterpError(f"scenario set key 'initial.speeds' must be [V m/s, W rad/s]; got {v!r}")
     return (float(v[0]), float(v[1]))
 
