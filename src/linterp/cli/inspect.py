@@ -217,7 +217,7 @@ def compare(
 
         figure_format(plot, "--plot")
         ensure_writable_file(plot, "--plot")
-    accept = ("montecarlo", "search", "candidates")
+    accept = ("montecarlo", "search", "gains", "candidates")
     tables = {f: read_table(f, accept, "files") for f in files}
     costs = {f: t.costs() for f, t in tables.items()}
     labels = unique_labels(files)

@@ -19,11 +19,13 @@ import numpy as np
 from ..core.cost import CostWindow
 from ..core.engine import SimulationResult, simulate
 from ..errors import LinterpError
-from ..io.results import family_of, read_tune
+from ..io.kinds import GAINS_KINDS, read_table
+from ..io.results import family_of
 from ..plants import ActuatorDisturbance
 from ..scenario.config import config_from_dict
 from ..scenario.sets import TUNING_STREAM, VALIDATION_STREAM, DrawnScenario, load_scenario_set
 from .robust import build_candidates, run_block, set_plant
+from .validation import _pick_row
 
 __all__ = ["STREAMS", "Replay", "replay_scenarios", "scenario_status", "describe_scenario"]
 
@@ -69,12 +71,6 @@ def describe_scenario(sc: DrawnScenario) -> str:
     return f"{sc.kind} ({params}); {start}; {plant}"
 
 
-def _row(df, meta, path: Path, sim: int | None) -> tuple[int, str]:
-    from .validation import _pick_row
-
-    return _pick_row(df, meta, path, sim)
-
-
 def _recorded(sset, sc: DrawnScenario, ctrl, reach_distance: float) -> SimulationResult:
     """One recorded run of ``ctrl`` (batch 1) on scenario ``sc``: the numpy engine with the
     scenario's plant, start, disturbance and divergence distance, the reach window."""
@@ -100,10 +96,11 @@ def replay_scenarios(gains, scenario_set, indices, *, sim: int | None = None, se
             f"--reach-distance must be > 0 m; got {reach_distance}", param="reach_distance"
         )
     gains = Path(gains)
-    df, meta = read_tune(gains)
+    table = read_table(gains, GAINS_KINDS, "gains")  # the reader and the row of validate
+    df, meta = table.df, table.meta
     sset = load_scenario_set(scenario_set)
     p, fam = int(meta["p"]), family_of(meta)
-    row, how = _row(df, meta, gains, sim)
+    row, how = _pick_row(table, sim)
     draws = df[fam.draw_columns(p)].to_numpy(dtype=float)[row : row + 1]
     cfg = config_from_dict(meta["config"])
     options = meta.get("antiwindup_options") or {}
