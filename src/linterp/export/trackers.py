@@ -115,6 +115,12 @@ static void ctrl_set(ctrl_state *s, const double *v)
 {
     *s = R(ST0);
 }
+
+/* the memory a step stored, in the order of the state columns */
+static void ctrl_get(const ctrl_state *s, double *out)
+{
+    out[0] = (double)*s;
+}
 """
 _PATH_GLUE = """\
 #include "golden_path.h"
@@ -137,6 +143,12 @@ static void ctrl_step(ctrl_state *s, const double *v, lt_real *V, lt_real *W)
 static void ctrl_set(ctrl_state *s, const double *v)
 {
     *s = (int)v[ST0];
+}
+
+/* the memory a step stored, in the order of the state columns */
+static void ctrl_get(const ctrl_state *s, double *out)
+{
+    out[0] = (double)*s;
 }
 """
 GLUE = {k: (_PATH_GLUE if k in PATHS else _GLUE).replace("STEP", STEPS[k]) for k in KINDS}
