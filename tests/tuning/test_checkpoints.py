@@ -169,9 +169,10 @@ def test_manifest_records_the_run(tmp_path):
 
 
 # ---- as a user meets it: a real `linterp tune` killed, interrupted, resumed -----------
-# 20 chunks of 3 sims of a 15 s scenario: each chunk takes ~0.1–0.3 s, so a run lasts a
-# few seconds — long enough to stop it after a few chunks, short enough for the budget.
-N, CHUNK = 60, 3
+# 40 chunks of 3 sims of a 15 s scenario: the compiled loop runs a chunk in a few ms and
+# writing its part takes longer, so a run lasts about a second after start-up — 38 chunks
+# left after the second part is long enough to stop it, short enough for the budget.
+N, CHUNK = 120, 3
 N_CHUNKS = N // CHUNK
 STEPS = "--set=simulation.n_steps=150"
 TUNE = ["tune", "--p", "1", "--n", str(N), "--chunk-size", str(CHUNK), "--quiet", STEPS]

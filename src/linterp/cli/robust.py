@@ -232,6 +232,23 @@ def _validate_families(s: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+# validate's options for its figure and its plant, declared once here
+WorstOption = Annotated[
+    int | None, typer.Option(min=1, help="With --plot: how many worst scenarios (default 6).")
+]
+PlotOption = Annotated[
+    Path | None,
+    typer.Option(help="Draw the --worst scenarios: path, family, start, plant (.png/.svg/.pdf)."),
+]
+PlantOption = Annotated[
+    str, typer.Option(help="Validation plant: pioneer (the set's) or mujoco (docs/mujoco.md).")
+]
+PlantOptionOption = Annotated[
+    list[str] | None,
+    typer.Option(help="A MuJoCo plant parameter KEY=VALUE, e.g. timestep=0.005 (repeatable)."),
+]
+
+
 def validate(
     gains: Annotated[
         Path,
@@ -262,23 +279,10 @@ def validate(
     out: Annotated[Path, typer.Option(help="Directory for validate_{label}.parquet/.json.")] = Path(
         "results/robust"
     ),
-    worst: Annotated[
-        int | None, typer.Option(min=1, help="With --plot: how many worst scenarios (default 6).")
-    ] = None,
-    plot: Annotated[
-        Path | None,
-        typer.Option(
-            help="Draw the --worst scenarios: path, family, start, plant (.png/.svg/.pdf)."
-        ),
-    ] = None,
-    plant: Annotated[
-        str,
-        typer.Option(help="Validation plant: pioneer (the set's) or mujoco (docs/mujoco.md)."),
-    ] = "pioneer",
-    plant_option: Annotated[
-        list[str] | None,
-        typer.Option(help="A MuJoCo plant parameter KEY=VALUE, e.g. timestep=0.005 (repeatable)."),
-    ] = None,
+    worst: WorstOption = None,
+    plot: PlotOption = None,
+    plant: PlantOption = "pioneer",
+    plant_option: PlantOptionOption = None,
 ):
     """Held-out validation of tuned gains on fresh scenarios of a scenario set."""
     from ..api import validate as run

@@ -394,12 +394,15 @@ def make_report(
         frames[p], metas[p] = _read_montecarlo(f)
     paper = _read_paper_law(results, files) if paper_law else {}
     with staged_dir(out) as stage:  # every file of the report, or none of them
-        _write_report(results, stage, files, frames, metas, paper, robust, log)
+        written = _write_report(results, stage, files, frames, metas, paper, robust, log)
+    for path in written:  # named where they are now, once the stage is in place
+        log(f"wrote {Path(out) / path.relative_to(stage)}")
     return Path(out) / "report.md"
 
 
-def _write_report(results, out, files, frames, metas, paper, robust, log) -> Path:
-    """The figures, ``report.md`` and ``report.html`` of :func:`make_report` in ``out``."""
+def _write_report(results, out, files, frames, metas, paper, robust, log) -> list[Path]:
+    """The figures, ``report.md`` and ``report.html`` of :func:`make_report` in ``out``;
+    returns the files written (:func:`written_files`)."""
     if (
         len({m["seed"] for m in metas.values()}) > 1
         or len({m["v_law"] for m in metas.values()}) > 1
@@ -422,9 +425,7 @@ def _write_report(results, out, files, frames, metas, paper, robust, log) -> Pat
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
     page = write_html(target)  # report.html beside it: self-contained, figures embedded
-    for path in written_files(target, page):
-        log(f"wrote {path}")
-    return target
+    return written_files(target, page)
 
 
 def written_files(report_md: Path, report_html: Path) -> list[Path]:

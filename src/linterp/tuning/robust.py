@@ -400,13 +400,8 @@ def evaluate(
     ``mujoco``: the MuJoCo plant's options, to run on it (:mod:`.mujoco_eval`)."""
     import time
 
-    if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
-        raise LinterpError(
-            f"config Ts={cfg.get('simulation.Ts')} differs from the scenario set's Ts={sset.Ts}",
-            param="cfg",
-        )
-    check_run(jobs, backend, chunk_size, reach_distance, scheduler)
-    _check_options(controller, options)
+    _check_evaluation(sset, cfg, controller, options, jobs, backend, chunk_size,
+                      reach_distance, scheduler)  # fmt: skip
     draws = np.atleast_2d(np.asarray(draws, dtype=float))
     n = draws.shape[0]
     check_scenario_memory(sset, n, n_scenarios)
@@ -432,6 +427,18 @@ def evaluate(
         reach_distance, time.perf_counter() - t0, meta={"Ts": sset.Ts, "window": _label(window)},
         labels=family_labels(scenarios),
     )  # fmt: skip
+
+
+def _check_evaluation(sset, cfg, controller, options, jobs, backend, chunk_size, reach_distance,
+                      scheduler) -> None:  # fmt: skip
+    """:func:`evaluate`'s inputs: the config's Ts is the set's, the run and options valid."""
+    if abs(cfg.get("simulation.Ts") - sset.Ts) > 1e-12:
+        raise LinterpError(
+            f"config Ts={cfg.get('simulation.Ts')} differs from the scenario set's Ts={sset.Ts}",
+            param="cfg",
+        )
+    check_run(jobs, backend, chunk_size, reach_distance, scheduler)
+    _check_options(controller, options)
 
 
 def _label(window) -> str:

@@ -76,8 +76,6 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     With ``out``, that directory is created and proved writable after the inputs are
     read and checked and before any simulation (bad input creates nothing).
     """
-    import pandas as pd
-
     gains = Path(gains)
     if gains.is_dir():
         raise LinterpError(
@@ -111,16 +109,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     c = res.matrix(cost_column(cost))[0]
     summary = validation_summary(c, res.matrix("diverged_at")[0] >= 0, threshold, confidence)
     scen = sset.draw(seed, n_scenarios, stream=VALIDATION_STREAM)
-    table = pd.DataFrame({"scenario": np.arange(n_scenarios)})
-    table["kind"] = [s.kind for s in scen]
-    table["family"] = [s.family for s in scen]
-    table["offset"] = [s.offset for s in scen]
-    table["at_rest"] = [s.at_rest for s in scen]
-    table["parameters"] = [s.parameters for s in scen]
-    table["disturbance_bound"] = [s.disturbance_bound for s in scen]
-    for k in METRIC_COLUMNS:  # the cost matrix's own per-scenario columns
-        table[k] = res.matrix(k)[0]
-    table["status"] = _status(table)
+    table = _scenario_table(scen, res)
     gains_txt = {g: float(res.matrix(g)[0, 0]) for g in res.gain_columns}
     _beside(summary, c, table, sset, window)
     summary.update(
@@ -129,12 +118,24 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
         stream=VALIDATION_STREAM, cost=cost,
         reach_distance=reach_distance, antiwindup=meta.get("antiwindup", "none"),
         saturated_share_mean=float(table["saturated_share"].mean()), wall_time_s=round(res.wall_time, 2),
-
         versions=library_versions(cfg.get("plant.kind"), scipy=True),  # scipy: Clopper-Pearson
     )  # fmt: skip
     if mujoco is not None:
         _on_mujoco(summary, table, mujoco, sset, scen)
     return summary, table
+
+
+def _scenario_table(scen: list, res):
+    """One row per validation scenario: what it is, its metrics, its status."""
+    import pandas as pd
+
+    table = pd.DataFrame({"scenario": np.arange(len(scen))})
+    for col in ("kind", "family", "offset", "at_rest", "parameters", "disturbance_bound"):
+        table[col] = [getattr(s, col) for s in scen]
+    for k in METRIC_COLUMNS:  # the cost matrix's own per-scenario columns
+        table[k] = res.matrix(k)[0]
+    table["status"] = _status(table)
+    return table
 
 
 def _on_mujoco(summary: dict, table, options: dict, sset, scen) -> None:
