@@ -7,12 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LinterpError
+from ._wrap import PlantWrapper
 
 __all__ = ["ActuatorDisturbance", "disturbance_deltas"]
 
 
 @dataclass(frozen=True)
-class ActuatorDisturbance:
+class ActuatorDisturbance(PlantWrapper):
     """Multiplicative actuator noise of Sec. 5.2: V ← V(1 + δ_V), W ← W(1 + δ_W).
 
     ``deltas`` has shape (n_steps, 2, batch) or (n_steps, 2, 1) (one draw shared by every
@@ -34,13 +35,6 @@ class ActuatorDisturbance:
     @property
     def name(self) -> str:
         return f"{self.plant.name}+disturbance"
-
-    @property
-    def n_state(self) -> int:
-        return self.plant.n_state
-
-    def initial_state(self, pose, speeds=None):
-        return self.plant.initial_state(pose, speeds)
 
     def step(self, state, V, W, n, Ts):
         if n >= self.deltas.shape[0]:

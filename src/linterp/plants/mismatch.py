@@ -15,12 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import LinterpError
+from ._wrap import PlantWrapper
 
 __all__ = ["AdditiveUncertainty", "polynomial_uncertainty"]
 
 
 @dataclass(frozen=True)
-class AdditiveUncertainty:
+class AdditiveUncertainty(PlantWrapper):
     """x_{n+1} = plant step + E_n, ``E`` of shape (n_steps, 3, batch) or (n_steps, 3)."""
 
     plant: object
@@ -29,13 +30,6 @@ class AdditiveUncertainty:
     @property
     def name(self) -> str:
         return f"{self.plant.name}+E"
-
-    @property
-    def n_state(self) -> int:
-        return self.plant.n_state
-
-    def initial_state(self, pose, speeds=None):
-        return self.plant.initial_state(pose, speeds)
 
     def step(self, state, V, W, n, Ts):
         if n >= self.E.shape[0]:

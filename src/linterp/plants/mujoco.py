@@ -107,6 +107,20 @@ def _yaw(quat) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def start_speeds(pose, speeds, v_max: float, w_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """The starting pose, shape (3, batch), and the (v, w) the robot starts with, clipped
+    to the command limits (zeros where ``speeds`` is None)."""
+    pose = np.asarray(pose, dtype=float)
+    if pose.ndim != 2 or pose.shape[0] != 3:
+        raise LinterpError(f"pose must have shape (3, batch); got {pose.shape}")
+    vel = np.zeros((2, pose.shape[1]))
+    if speeds is not None:
+        vel += np.asarray(speeds, dtype=float).reshape(2, -1)
+    vel[0] = np.clip(vel[0], -v_max, v_max)
+    vel[1] = np.clip(vel[1], -w_max, w_max)
+    return pose, vel
+
+
 class MujocoPioneer:
     """Skid-steer Pioneer 3-AT in MuJoCo, behind linterp's plant interface (module docstring).
 
@@ -277,15 +291,8 @@ class MujocoPioneer:
     def initial_state(self, pose, speeds=None):
         if self._batched is not None:
             return self._batched.initial_state(pose, speeds)
-        pose = np.asarray(pose, dtype=float)
-        if pose.ndim != 2 or pose.shape[0] != 3:
-            raise LinterpError(f"pose must have shape (3, batch); got {pose.shape}")
+        pose, vel = start_speeds(pose, speeds, self.v_max, self.w_max)
         B = pose.shape[1]
-        vel = np.zeros((2, B))
-        if speeds is not None:
-            vel += np.asarray(speeds, dtype=float).reshape(2, -1)
-        vel[0] = np.clip(vel[0], -self.v_max, self.v_max)
-        vel[1] = np.clip(vel[1], -self.w_max, self.w_max)
         m = self.model
         out = np.empty((self.n_state, B))
         buf = np.empty(self.n_state - _N_HEAD)

@@ -42,6 +42,7 @@ import numpy as np
 from mujoco import rollout as _mj_rollout
 
 from ..errors import LinterpError
+from .mujoco import start_speeds
 
 __all__ = ["MujocoBatch", "build_model", "VARIANT_KEYS", "FAST_OPTIONS"]
 
@@ -232,15 +233,8 @@ class MujocoBatch:
     def initial_state(self, pose, speeds=None):
         """As :meth:`MujocoPioneer.initial_state <linterp.plants.mujoco.MujocoPioneer.initial_state>`,
         with each member on its own model (rest height, wheel positions)."""
-        pose = np.asarray(pose, dtype=float)
-        if pose.ndim != 2 or pose.shape[0] != 3:
-            raise LinterpError(f"pose must have shape (3, batch); got {pose.shape}")
+        pose, vel = start_speeds(pose, speeds, self.v_max, self.w_max)
         B = pose.shape[1]
-        vel = np.zeros((2, B))
-        if speeds is not None:
-            vel += np.asarray(speeds, dtype=float).reshape(2, -1)
-        vel[0] = np.clip(vel[0], -self.v_max, self.v_max)
-        vel[1] = np.clip(vel[1], -self.w_max, self.w_max)
         models, heights = self._batch_models(B)
         out = np.zeros((self.n_state, B))
         nfull = self.n_state - _N_HEAD - models[0].nv
