@@ -204,6 +204,15 @@ def _robust_inputs(w: Path, good: Path) -> None:
     }.items():
         assert old_new[0] in text
         (w / "configs" / f"set_{case}.toml").write_text(text.replace(*old_new))
+    traj = 'kind = "sinusoid"\namplitude = 1.0\nomega = 0.2\nspeed = 0.2\n'
+    assert traj in text
+    for case, path in {
+        "csv_zero": "/dev/zero",
+        "csv_missing": "no_such.csv",
+        "csv_dir": ".",
+    }.items():
+        body = text.replace(traj, f'kind = "csv"\npaths = [{json.dumps(path)}]\n')
+        (w / "configs" / f"set_{case}.toml").write_text(body)
     for case, name in {"slash": "a/b", "long": "s" * 300, "control": "a\x1bb"}.items():
         body = text.replace('name = "nominal"', f"name = {json.dumps(name)}")
         assert body != text
@@ -770,6 +779,19 @@ CASES = {
     "validate-set-speeds-bools": (
         [*VG0, "--scenario-set", "{W}/configs/set_speeds_bools.toml"],
         "initial.speeds",
+    ),
+    # a set's CSVs are read when the set loads: before --out exists, and never unbounded
+    "validate-set-csv-dev-zero": (
+        [*VG0, "--scenario-set", "{W}/configs/set_csv_zero.toml", "--out", "{W}/vz"],
+        "not a regular file",
+    ),
+    "validate-set-csv-missing": (
+        [*VG0, "--scenario-set", "{W}/configs/set_csv_missing.toml", "--out", "{W}/vm"],
+        "does not exist",
+    ),
+    "robust-set-csv-dir": (
+        [*R[:-1], "{W}/configs/set_csv_dir.toml", *FAST, "--n-scenarios", "2"],
+        "is a directory",
     ),
     "robust-set-name-slash": (
         [*R[:-1], "{W}/configs/set_slash.toml", *FAST, "--n-scenarios", "2"],

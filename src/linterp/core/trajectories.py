@@ -260,8 +260,22 @@ def _derivatives(t: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return d, np.gradient(d, t, edge_order=2)
 
 
+# a reference of 10 h at 1 kHz is about 1 MB of t, x, y: 64 MiB is far beyond any real one
+CSV_MAX_BYTES = 64 * 2**20
+
+
 def _csv_rows(path: Path) -> list[list[str]]:
-    """The rows of a CSV file; a file that is not text, or not CSV, is one error."""
+    """The rows of a CSV file; a file that is not text, or not CSV, is one error. Only a
+    regular file of at most CSV_MAX_BYTES is read (a device such as /dev/zero never
+    ends a line)."""
+    if not path.is_file():
+        what = "does not exist" if not path.exists() else (
+            "is a directory" if path.is_dir() else "is not a regular file")  # fmt: skip
+        raise LinterpError(f"trajectory file {str(path)!r} cannot be read: it {what}")
+    if path.stat().st_size > CSV_MAX_BYTES:
+        raise LinterpError(
+            f"trajectory file {str(path)!r} is larger than {CSV_MAX_BYTES // 2**20} MiB"
+        )
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             return list(csv.reader(fh))
