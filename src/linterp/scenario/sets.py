@@ -431,17 +431,19 @@ def _set_name(name) -> str:
     return name
 
 
-def _checked_csv_paths(sset: ScenarioSet) -> ScenarioSet:
-    """Every CSV a set names is read once here, when the set is loaded: a missing,
-    binary or unbounded file is refused before any output exists, not mid-run."""
+def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> ScenarioSet:
+    """Validate a scenario-set table (the parsed TOML); errors name the key and range.
+    Every CSV the set names is read once here, when the set is loaded: a missing, binary
+    or unbounded file is refused before any output exists, not mid-run."""
+    sset = _parse_set(data, base, source)
     for traj in sset.trajectories:
         for path in traj.paths:
             make_reference("csv", sset.Ts, path=path)
     return sset
 
 
-def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> ScenarioSet:
-    """Validate a scenario-set table (the parsed TOML); errors name the key and range."""
+def _parse_set(data: dict, base: Path, source: str) -> ScenarioSet:
+    """:func:`parse_scenario_set` without its reading of the CSVs."""
     unknown = sorted(set(data) - _TOP)
     if unknown:
         raise LinterpError(
@@ -468,40 +470,35 @@ def parse_scenario_set(data: dict, base: Path = Path("."), source: str = "") -> 
     sat = pl.get("saturate", True)
     if not isinstance(sat, bool):
         raise LinterpError(f"scenario set key 'plant.saturate' must be true/false; got {sat!r}")
-    return _checked_csv_paths(
-        ScenarioSet(
-            name=name,
-            description=str(s.get("description", "")),
-            Ts=Ts,
-            n_steps=int(round(duration / Ts)),
-            divergence_distance=_number(
-                "set.divergence_distance", s.get("divergence_distance", 10.0), 0.0, 1e6, True
-            ),
-            trajectories=tuple(_trajectory_kind(t, j, base) for j, t in enumerate(entries)),
-            offset=Range.parse("initial.offset", ini.get("offset", 0.0), 0.0, 1e3),
-            bearing=Range.parse(
-                "initial.bearing",
-                ini.get("bearing", [-math.pi, math.pi]),
-                -2 * math.pi,
-                2 * math.pi,
-            ),
-            heading_error=Range.parse(
-                "initial.heading_error", ini.get("heading_error", 0.0), -math.pi, math.pi
-            ),
-            at_rest=_number("initial.at_rest", ini.get("at_rest", 1.0), 0.0, 1.0),
-            parameters=tuple(params),
-            spread=_number("plant.spread", pl.get("spread", 0.0), 0.0, 0.5),
-            saturate=sat,
-            disturbance_probability=_number(
-                "disturbance.probability", di.get("probability", 0.0), 0.0, 1.0
-            ),
-            disturbance_bound=Range.parse("disturbance.bound", di.get("bound", 0.2), 0.0, 0.99),
-            source=source,
-            speeds=_speeds(ini.get("speeds")),
-            families=_families(_section(data, "families")),
-            mismatch=_mismatch(data),
-            window=_window(s.get("window", "reach")),
-        )
+    return ScenarioSet(
+        name=name,
+        description=str(s.get("description", "")),
+        Ts=Ts,
+        n_steps=int(round(duration / Ts)),
+        divergence_distance=_number(
+            "set.divergence_distance", s.get("divergence_distance", 10.0), 0.0, 1e6, True
+        ),
+        trajectories=tuple(_trajectory_kind(t, j, base) for j, t in enumerate(entries)),
+        offset=Range.parse("initial.offset", ini.get("offset", 0.0), 0.0, 1e3),
+        bearing=Range.parse(
+            "initial.bearing", ini.get("bearing", [-math.pi, math.pi]), -2 * math.pi, 2 * math.pi
+        ),
+        heading_error=Range.parse(
+            "initial.heading_error", ini.get("heading_error", 0.0), -math.pi, math.pi
+        ),
+        at_rest=_number("initial.at_rest", ini.get("at_rest", 1.0), 0.0, 1.0),
+        parameters=tuple(params),
+        spread=_number("plant.spread", pl.get("spread", 0.0), 0.0, 0.5),
+        saturate=sat,
+        disturbance_probability=_number(
+            "disturbance.probability", di.get("probability", 0.0), 0.0, 1.0
+        ),
+        disturbance_bound=Range.parse("disturbance.bound", di.get("bound", 0.2), 0.0, 0.99),
+        source=source,
+        speeds=_speeds(ini.get("speeds")),
+        families=_families(_section(data, "families")),
+        mismatch=_mismatch(data),
+        window=_window(s.get("window", "reach")),
     )
 
 
