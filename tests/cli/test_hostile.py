@@ -294,6 +294,7 @@ G = ["--config", "{W}/configs/good.toml"]
 T = ["tune", "--p", "1", *G, "--out", "{W}/new"]  # a tune that would otherwise run
 S = ["simulate", "--p", "1", "--roots", "0.9,0.9", *G]
 R = ["robust", "--p", "1", *G, "--out", "{W}/new", "--scenario-set", "nominal"]  # would run
+B = ["benchmark", "--train-set", "nominal", "--test-set", "nominal", *G, "--out", "{W}/newb"]
 RP = ["report", "--out", "{W}/rep", "--no-paper-law", "--results"]
 E = ["experiment", "square", "--out", "{W}/exp"]
 CAL = ["calibrate", "--out", "{W}/cal.json"]
@@ -797,6 +798,24 @@ CASES = {
         [*R[:-1], "{W}/configs/set_slash.toml", *FAST, "--n-scenarios", "2"],
         "set.name",
     ),
+    # ---- benchmark ------------------------------------------------------------------
+    "benchmark-budget-zero": ([*B, "--budget", "0"], "--budget"),
+    "benchmark-controllers-unknown": ([*B, "--controllers", "foo"], "--controllers"),
+    "benchmark-controllers-empty-item": ([*B, "--controllers", "vfo,,li-p1"], "--controllers"),
+    "benchmark-li-p0-antiwindup": ([*B, "--controllers", "li-p0-conditional"], "--controllers"),
+    "benchmark-li-bad-antiwindup": ([*B, "--controllers", "li-p1-sometimes"], "--antiwindup"),
+    "benchmark-test-set-missing": ([*B[:4], "{W}/nope.toml", *B[5:]], "--test-set"),
+    "benchmark-test-set-empty-item": ([*B[:4], "nominal,,offset", *B[5:]], "--test-set"),
+    "benchmark-train-set-missing": ([*B[:2], "nosuch", *B[3:]], "--train-set"),
+    "benchmark-physics": ([*B, "--physics", "gazebo"], "--physics"),
+    "benchmark-physics-option-without-physics": (
+        [*B, "--physics-option", "timestep=0.005"],
+        "--physics-option",
+    ),
+    "benchmark-plugin-missing": ([*B, "--plugin", "{W}/nope.py"], "--plugin"),
+    "benchmark-backend-dask": ([*B, "--backend", "dask"], "--backend"),
+    "benchmark-out-is-a-file": ([*B[:-1], "{W}/configs/good.toml"], "--out"),
+    "benchmark-out-not-a-benchmark": ([*B[:-1], "{W}/rob"], "holds no benchmark"),
     # ---- cluster-demo and the app --------------------------------------------------
     "cluster-workers-zero": (["cluster-demo", "--workers", "0"], "--workers"),
     "cluster-workers-word": (["cluster-demo", "--workers", "x"], "--workers"),

@@ -8,6 +8,7 @@ choices come from the numpy-free :mod:`linterp._choices`, so ``import linterp.cl
 """
 
 from ._app import app, cli_errors
+from .benchmark import benchmark
 from .calibrate import calibrate
 from .cluster import cluster_demo
 from .experiment import experiment
@@ -35,6 +36,7 @@ COMMANDS = {
     "configs": configs,
     "plot": plot,
     "compare": compare,
+    "benchmark": benchmark,
 }
 for _name, _command in COMMANDS.items():
     # the docstring's first sentence as the list's text (Click would cut at "Sec.")

@@ -88,6 +88,12 @@ FLAGS = {
     "best": "--best",
     "sim": "--sim",
     "threshold": "--threshold",
+    "train_set": "--train-set",
+    "test_set": "--test-set",
+    "validation_seed": "--validation-seed",
+    "physics": "--physics",
+    "physics_option": "--physics-option",
+    "plugin": "--plugin",
     "v_law": "--v-law",
 }
 
