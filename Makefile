@@ -218,3 +218,14 @@ figures: $(FIGURE_TARGETS)
 
 figures-list:
 	@$(foreach t,$(FIGURE_TARGETS),echo '$(t): $(FIGURES_$(t))';)
+
+# The benchmark (docs/benchmark.md): every controller tuned on the robust set with CMA-ES
+# (budget 24, 8 scenarios, seed 0), validated on 32 fresh scenarios of each question
+# set; resumable (run it again after a kill). About 30 minutes on 2 loaded cores, most of
+# it LTV-MPC. Writes results/benchmark/ (its steps/ stay untracked).
+BENCHMARK_OUT ?= $(RESULTS)/benchmark
+.PHONY: benchmark
+benchmark:
+	$(LINTERP) benchmark --train-set robust --test-set approach,mismatch,limits,noise-delay \
+	  --method cmaes --budget 24 --n-scenarios 8 --n-validation 32 --seed 0 --jobs $(JOBS) \
+	  --out $(BENCHMARK_OUT) --quiet

@@ -247,3 +247,20 @@ def test_bad_input_one_line_nothing_created(tmp_path, extra, fragment):
     assert len(err.splitlines()) == 1 and err.startswith("error: "), err
     assert fragment in err, err
     assert not out.exists()
+
+
+def test_physics_mujoco_validates_on_the_same_scenarios(tmp_path):
+    """--physics mujoco: every entry also on the MuJoCo plant, on the same scenarios."""
+    pytest.importorskip("mujoco")
+    out = tmp_path / "mj"
+    argv = [*ARGV[:3], "--test-set", "approach", "--controllers", "li-p1", *ARGV[5:],
+            "--n-validation", "2", "--physics", "mujoco", "--physics-option", "nthread=1",
+            "--out", str(out), "--jobs", "1", "--backend", "sequential"]  # fmt: skip
+    res = runner.invoke(app, argv)
+    assert res.exit_code == 0, (res.output, res.exception)
+    m = pd.read_parquet(out / "matrix.parquet")
+    assert sorted(set(m["plant"])) == ["analytic", "mujoco"]
+    a = m[m["plant"] == "analytic"][["scenario", *DESCRIPTORS]].reset_index(drop=True)
+    b = m[m["plant"] == "mujoco"][["scenario", *DESCRIPTORS]].reset_index(drop=True)
+    pd.testing.assert_frame_equal(a, b)
+    assert m.loc[m["plant"] == "mujoco", "friction"].notna().all()
