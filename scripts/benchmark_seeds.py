@@ -1,8 +1,10 @@
 """Where the benchmark's ranking changes between tuning seeds (docs/benchmark.md).
 
 Reads the ``matrix.parquet`` of benchmarks that differ only in ``--seed`` (the tuning
-seed; the validation scenarios are the same) and writes, per test set and plant, each
-controller's rank by median cost under every seed, marking the rows whose rank moves:
+seed; the validation scenarios are the same; the directories of one seed, e.g. one run
+with a slow controller on its own, are joined) and writes, per test set and plant, each
+controller's rank by median cost under every seed (among the controllers every run
+has), marking the rows whose rank moves:
 
     python scripts/benchmark_seeds.py --out results/benchmark/seeds/ranking.md \
         results/benchmark results/benchmark/seeds/seed1 results/benchmark/seeds/seed2
@@ -36,13 +38,20 @@ def ranks(matrix: pd.DataFrame) -> pd.DataFrame:
 
 
 def table(dirs: list[Path]) -> str:
-    seeds, frames = [], []
+    by_seed: dict[int, list] = {}  # several directories of one seed: their controllers joined
     for d in dirs:
         seed = json.loads((d / "benchmark.json").read_text())["seed"]
-        r = ranks(pd.read_parquet(d / "matrix.parquet"))
+        by_seed.setdefault(seed, []).append(pd.read_parquet(d / "matrix.parquet"))
+    seeds, frames = sorted(by_seed), []
+    for seed in seeds:
+        r = ranks(pd.concat(by_seed[seed], ignore_index=True))
         r["seed"] = seed
-        seeds.append(seed)
         frames.append(r)
+    # the controllers every run has (a run may leave out a slow one)
+    common = set.intersection(*(set(f["label"]) for f in frames))
+    frames = [f[f["label"].isin(common)] for f in frames]
+    for f in frames:  # ranks among the common controllers only
+        f["rank"] = f.groupby(["test_set", "plant"])["median"].rank(method="min").astype(int)
     allr = pd.concat(frames)
     lines = []
     moved_total = 0
