@@ -13,6 +13,7 @@ function            command                                       writes
 :func:`validate`    ``linterp validate`` (held-out scenarios)     ``validate_{label}.*``
 :func:`simulate`    ``linterp simulate`` (one closed-loop run)    a per-step table
 :func:`replay`      ``linterp simulate --scenario-set``           a per-step table
+:func:`benchmark`   ``linterp benchmark`` (every controller)      matrix, tuning, board
 ==================  ============================================  =======================
 
 The commands above the tuning layer have theirs in their own layer, which sits above
@@ -28,9 +29,10 @@ result as soon as its tables are written. Importing this package is cheap: the w
 imports numpy, pandas and the rest on call.
 """
 
+from .benchmark import benchmark
 from .replay import replay
 from .robust import robust_tune, validate
 from .simulation import simulate
 from .tuning import search, tune
 
-__all__ = ["replay", "robust_tune", "search", "simulate", "tune", "validate"]
+__all__ = ["benchmark", "replay", "robust_tune", "search", "simulate", "tune", "validate"]
