@@ -221,11 +221,16 @@ figures-list:
 
 # The benchmark (docs/benchmark.md): every controller tuned on the robust set with CMA-ES
 # (budget 24, 8 scenarios, seed 0), validated on 32 fresh scenarios of each question
-# set; resumable (run it again after a kill). About 30 minutes on 2 loaded cores, most of
-# it LTV-MPC. Writes results/benchmark/ (its steps/ stay untracked).
-BENCHMARK_OUT ?= $(RESULTS)/benchmark
+# set. It runs in build/benchmark, resumable (run it again after a kill), and copies the
+# curated files (no steps/) to results/benchmark/. About 17 minutes on 2 loaded cores,
+# 95 % of it LTV-MPC.
+BENCHMARK_OUT  ?= $(RESULTS)/benchmark
+BENCHMARK_WORK ?= build/benchmark
 .PHONY: benchmark
 benchmark:
 	$(LINTERP) benchmark --train-set robust --test-set approach,mismatch,limits,noise-delay \
 	  --method cmaes --budget 24 --n-scenarios 8 --n-validation 32 --seed 0 --jobs $(JOBS) \
-	  --out $(BENCHMARK_OUT) --quiet
+	  --out $(BENCHMARK_WORK) --quiet
+	mkdir -p $(BENCHMARK_OUT)
+	for f in matrix.parquet tuning.parquet benchmark.json leaderboard.parquet leaderboard.md; do \
+	  cp $(BENCHMARK_WORK)/$$f $(BENCHMARK_OUT)/$$f; done

@@ -33,8 +33,19 @@ def ranks(matrix: pd.DataFrame) -> pd.DataFrame:
         .rename("median")
         .reset_index()
     )
-    med["rank"] = med.groupby(["test_set", "plant"])["median"].rank(method="min").astype(int)
+    return _ranked(med)
+
+
+def _ranked(med: pd.DataFrame) -> pd.DataFrame:
+    """Rank 1 = lowest median; every infinite median shares rank 0, shown as "—" (last)."""
+    finite = np.isfinite(med["median"])
+    r = med["median"].where(finite).groupby([med["test_set"], med["plant"]]).rank(method="min")
+    med["rank"] = r.fillna(0).astype(int)
     return med
+
+
+def _cell(rank: int, median: float) -> str:
+    return f"— ({median:.3g})" if rank == 0 else f"{rank} ({median:.3g})"
 
 
 def table(dirs: list[Path]) -> str:
@@ -50,31 +61,37 @@ def table(dirs: list[Path]) -> str:
     # the controllers every run has (a run may leave out a slow one)
     common = set.intersection(*(set(f["label"]) for f in frames))
     frames = [f[f["label"].isin(common)] for f in frames]
-    for f in frames:  # ranks among the common controllers only
-        f["rank"] = f.groupby(["test_set", "plant"])["median"].rank(method="min").astype(int)
+    frames = [_ranked(f.drop(columns="rank")) for f in frames]  # among the common ones
     allr = pd.concat(frames)
+    heads = " | ".join(f"seed {s}" for s in seeds)
+    summary = ["", f"| test set | first: {heads} | controllers whose rank moves | largest move |",
+               "|---|" + "---|" * (len(seeds) + 2)]  # fmt: skip
     lines = []
-    moved_total = 0
     for (t, pl), g in allr.groupby(["test_set", "plant"], sort=True):
         wide = g.pivot(index="label", columns="seed", values="rank")
         meds = g.pivot(index="label", columns="seed", values="median")
-        wide = wide.loc[wide.mean(axis=1).sort_values(kind="stable").index]
-        head = " | ".join(f"seed {s}" for s in seeds)
-        lines += ["", f"## {t} ({pl})", "", f"| controller | {head} | moves |",
+        key = wide.replace(0, len(wide) + 1)  # "—" sorts and moves as last
+        wide = wide.loc[key.mean(axis=1).sort_values(kind="stable").index]
+        key = key.loc[wide.index]
+        lines += ["", f"## {t} ({pl})", "", f"| controller | {heads} | moves |",
                   "|---|" + "---:|" * len(seeds) + "---|"]  # fmt: skip
+        moved = key.nunique(axis=1) > 1
         for label, row in wide.iterrows():
-            cells = " | ".join(f"{int(row[s])} ({meds.loc[label, s]:.3g})" for s in seeds)
-            moved = row.nunique() > 1
-            moved_total += moved
-            lines.append(f"| {label} | {cells} | {'yes' if moved else ''} |")
+            cells = " | ".join(_cell(int(row[s]), meds.loc[label, s]) for s in seeds)
+            lines.append(f"| {label} | {cells} | {'yes' if moved[label] else ''} |")
+        first = [", ".join(wide.index[wide[s] == 1]) for s in seeds]
+        span = int((key.max(axis=1) - key.min(axis=1)).max())
+        summary.append(
+            f"| {t} ({pl}) | {' | '.join(first)} | {int(moved.sum())} of {len(wide)} | {span} |"
+        )
     head = [
         "# Benchmark ranking across tuning seeds",
         "",
-        "Rank by median cost per test set (1 = lowest; the median in brackets), for tuning "
-        f"seeds {', '.join(map(str, seeds))}; the validation scenarios are the same in every "
-        f"run. {moved_total} (test set, controller) rows move.",
+        "Rank by median cost per test set (1 = lowest; the median in brackets; — : the median "
+        f"is infinite, last), for tuning seeds {', '.join(map(str, seeds))}; the validation "
+        "scenarios are the same in every run.",
     ]
-    return "\n".join(head + lines) + "\n"
+    return "\n".join(head + summary + lines) + "\n"
 
 
 def main() -> None:
