@@ -134,18 +134,26 @@ def benchmark(
     typer.echo(_summary(facts))
 
 
+def _lowest_median(g) -> tuple[str, float]:
+    """The label with the lowest median cost (the 'higher' quantile: a cost of the sample)."""
+    import numpy as np
+
+    med = g.groupby("label")["cost"].apply(
+        lambda c: float(np.quantile(c.to_numpy(dtype=float), 0.5, method="higher"))
+    )
+    med = med.sort_values(kind="stable")
+    return str(med.index[0]), float(med.iloc[0])
+
+
 def _summary(facts: dict) -> str:
     """The lowest median per test set and plant, the run's time and memory, the files."""
-    from ..report.leaderboard import leaderboard_table
-
-    board = leaderboard_table(facts["matrix"])
     lines = [
         f"benchmark: {len(facts['controllers'])} controllers trained on "
         f"'{facts['train_set']}', validated on {', '.join(facts['test_sets'])}"
     ]
-    for (t, pl), g in board.groupby(["test_set", "plant"], sort=True):
-        best = g.sort_values(["median", "controller"], kind="stable").iloc[0]
-        lines.append(f"  {t} ({pl}): lowest median {best['label']} {best['median']:.4g}")
+    for (t, pl), g in facts["matrix"].groupby(["test_set", "plant"], sort=True):
+        label, med = _lowest_median(g)
+        lines.append(f"  {t} ({pl}): lowest median {label} {med:.4g}")
     lines.append(wall_time_line(facts["wall_time_s"]))
     mem = facts["peak_memory_mb"]
     lines.append(f"  peak memory {mem['self']:.0f} MB (workers {mem['children']:.0f} MB)")
