@@ -264,3 +264,20 @@ def test_physics_mujoco_validates_on_the_same_scenarios(tmp_path):
     b = m[m["plant"] == "mujoco"][["scenario", *DESCRIPTORS]].reset_index(drop=True)
     pd.testing.assert_frame_equal(a, b)
     assert m.loc[m["plant"] == "mujoco", "friction"].notna().all()
+
+
+def test_margin_of_each_optimum(tmp_path):
+    """--margin: the worst objective in the ball is no better than the optimum's own, and
+    each draw axis has its distance to the nearest cliff (NaN: none within the steps)."""
+    out = tmp_path / "margin"
+    small = {**SMALL, "controllers": "li-p1", "margin": True}
+    benchmark(train_set="robust", test_sets="approach", out=out, jobs=1, backend="sequential",
+              **small)  # fmt: skip
+    t = pd.read_parquet(out / "tuning.parquet")
+    row = t.iloc[0]
+    assert row["margin_worst"] >= row["objective_value"]
+    dist = json.loads(row["margin_distance"])
+    assert sorted(dist) == ["r1", "r2"]
+    assert all(np.isnan(d) or 0 < d <= 0.2 for d in dist.values())
+    flagged = row["margin_worst"] > 10 * row["objective_value"]  # the margin module's rule
+    assert bool(row["margin_cliff"]) == flagged
