@@ -25,6 +25,7 @@ __all__ = [
     "ensure_writable_dir",
     "ensure_writable_file",
     "locked_dir",
+    "removed_if_left_empty",
     "staged_dir",
     "temp_prefix",
 ]
@@ -165,6 +166,22 @@ def locked_dir(path: str | Path, what: str = "out", holder: str = "another linte
         yield Path(path)
     finally:
         os.close(fd)
+
+
+@contextlib.contextmanager
+def removed_if_left_empty(out: str | Path, what: str = "out"):
+    """For a command that creates ``out`` and then fails (a full disk, Ctrl-C, a failed
+    chunk): remove ``out`` again when this block created it and left it empty, so a
+    failed run leaves no empty directory behind. A directory that existed is kept."""
+    out = Path(out)
+    created = _probe(out, what) is None
+    try:
+        yield out
+    except BaseException:
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only an empty one: a kept checkpoint stays
+        raise
 
 
 @contextlib.contextmanager

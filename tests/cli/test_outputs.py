@@ -80,6 +80,20 @@ def test_a_robust_run_whose_history_cannot_be_written_leaves_no_table(tmp_path, 
     assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
 
 
+@pytest.mark.parametrize("method", ["sobol", "cmaes"])
+def test_a_search_whose_history_cannot_be_written_leaves_no_table(tmp_path, monkeypatch, method):
+    """The candidates table and its history are one transaction: before, the candidates
+    stayed behind alone when the history's write met a full disk."""
+    import linterp.tuning.search as S
+
+    calls = _fail_on(monkeypatch, S, "write_history")
+    args = ["search", "--p", "1", "--method", method, "--budget", "4", "--config", str(TABLE1),
+            "--set", "simulation.n_steps=20", "--quiet", "--out", str(tmp_path / "o")]  # fmt: skip
+    res = runner.invoke(app, args)
+    assert calls and res.exit_code == 2 and "Traceback" not in res.output, res.output
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_validation_that_cannot_be_written_leaves_no_out(tmp_path, monkeypatch):
     import linterp.io.results as R
 

@@ -202,7 +202,7 @@ def test_disk_full_is_one_line_with_the_resume_command(tmp_path, where, free):
         _fill(mnt, free)
         args = tune_args(out, "--chunk-size", "1", n="8")
         r = cli(*args)
-        assert r.returncode == 1, (r.returncode, r.stderr)
+        assert r.returncode == 2, (r.returncode, r.stderr)  # as every refused write
         err = [line for line in r.stderr.splitlines() if line.startswith("error:")]
         assert "Traceback" not in r.stderr and len(err) == 1, r.stderr
         assert "No space left on device" in err[0] and "resume with: linterp tune" in err[0]
@@ -227,6 +227,52 @@ def test_disk_full_is_one_line_with_the_resume_command(tmp_path, where, free):
     finally:
         if subprocess.run(["umount", str(mnt)]).returncode != 0:
             subprocess.run(["umount", "-l", str(mnt)])  # busy: detach it anyway
+
+
+_FULL_FROM_THE_START = {
+    "tune": ["tune", "--p", "1", "--n", "8"],
+    "search-sobol": ["search", "--p", "1", "--method", "sobol", "--budget", "8"],
+    "search-cmaes": ["search", "--p", "0,1", "--method", "cmaes", "--budget", "8"],
+    "robust": [
+        "robust",
+        "--p",
+        "1",
+        "--scenario-set",
+        "approach",
+        "--n",
+        "4",
+        "--n-scenarios",
+        "4",
+    ],
+}
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 256 KiB tmpfs filled to the last byte (skipped where it cannot be mounted)."""
+    mnt = tmp_path / "full"
+    mnt.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)]).returncode:
+        pytest.skip("cannot mount a small tmpfs here (needs root and a kernel that allows it)")
+    try:
+        _fill(mnt, 0)
+        yield mnt
+    finally:
+        if subprocess.run(["umount", str(mnt)]).returncode != 0:
+            subprocess.run(["umount", "-l", str(mnt)])
+
+
+@pytest.mark.parametrize("command", sorted(_FULL_FROM_THE_START))
+def test_a_disk_full_from_the_start_leaves_no_out_and_exits_2(full_disk, command):
+    """A full disk is a refused write like any other: one line, exit 2, and the --out the
+    command created is removed again (it had been left behind empty)."""
+    out = full_disk / "o"
+    r = cli(*_FULL_FROM_THE_START[command], *SMALL, "--out", out)
+    err = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert "Traceback" not in r.stderr and len(err) == 1, r.stderr
+    assert "No space left on device" in err[0], err[0]
+    assert sorted(p.name for p in full_disk.iterdir()) == ["filler"]
 
 
 # ---- a scheduler address where no Dask scheduler listens -------------------------
@@ -272,7 +318,8 @@ def test_a_non_dask_server_fails_within_the_timeout_and_leaves_nothing(tmp_path,
     err = r.stderr.strip()
     assert len(err.splitlines()) == 1 and err.startswith("error: --scheduler "), err
     assert address in err and "Traceback" not in err
-    assert list(out.iterdir()) == []  # no manifest: the next plain run is not blocked
+    # no manifest (the next plain run is not blocked), and no --out left behind empty
+    assert not out.exists()
     r = cli(*tune_args(out))
     assert r.returncode == 0, r.stderr
 

@@ -48,7 +48,7 @@ def robust_tune(
     the other options as for ``linterp robust``. Three tables per p in ``out``
     (:func:`~linterp.io.names.robust_stem`); one RobustRun per p is returned;
     ``on_start(spec)`` hears each p's run before it starts."""
-    from .._files import ensure_writable_dir, locked_dir
+    from .._files import ensure_writable_dir, locked_dir, removed_if_left_empty
 
     ps = ps_of(p)
     _check_share(max_saturated_share)
@@ -63,12 +63,13 @@ def robust_tune(
                      window=tuning_window(window or sset.window), chunk_size=chunk_size,
                      max_saturated_share=max_saturated_share,
                      max_reversing_share=max_reversing_share)  # fmt: skip
-    out_dir = ensure_writable_dir(out)
-    # one run per --out: the check of existing tables and their writing under one lock
-    with locked_dir(out_dir, "out", "another 'linterp robust'"):
-        stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
-        return _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress,
-                         on_result, on_start)  # fmt: skip
+    with removed_if_left_empty(out):  # a run that fails at once leaves no empty --out
+        out_dir = ensure_writable_dir(out)
+        # one run per --out: the check of existing tables and their writing under one lock
+        with locked_dir(out_dir, "out", "another 'linterp robust'"):
+            stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
+            return _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress,
+                             on_result, on_start)  # fmt: skip
 
 
 def _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress, on_result,

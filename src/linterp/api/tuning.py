@@ -64,7 +64,7 @@ def tune(
     disk, a failed chunk), the exception carries the p's
     :class:`~linterp.tuning.runs.RunFiles` as ``exc.run_files`` (what was kept, where).
     """
-    from .._files import locked_dir
+    from .._files import locked_dir, removed_if_left_empty
     from ..tuning.runs import plan_run_files
     from ..tuning.spec import resolve_run
 
@@ -73,20 +73,28 @@ def tune(
     over = dict(n=n, seed=seed, v_law=v_law, controller=controller, jobs=jobs)
     over |= dict(chunk_size=chunk_size, backend=backend, connect_timeout=connect_timeout)
     specs = [resolve_run(cfg, pi, scheduler=scheduler, **over) for pi in ps]
-    out_dir = _out_dir(specs, out)
+    with removed_if_left_empty(out):  # a run that fails at once leaves no empty --out
+        out_dir = _out_dir(specs, out)
+        with locked_dir(out_dir, "out", "another 'linterp tune'"):
+            # every p's files are checked before any work (a conflict fails the run up front)
+            planned = [
+                plan_run_files(s, out_dir, resume=resume, overwrite=overwrite) for s in specs
+            ]
+            if specs[0].jobs < jobs:
+                say(log, f"note: --jobs {jobs} capped at {specs[0].jobs}, the cores available")
+            return _run_planned(planned, out_dir, progress, log, on_result, on_start)
+
+
+def _run_planned(planned, out_dir, progress, log, on_result, on_start) -> list[TuneRun]:
+    """Each p whose table is not yet complete, in order."""
     runs = []
-    with locked_dir(out_dir, "out", "another 'linterp tune'"):
-        # every p's files are checked before any work (a conflict fails the run up front)
-        planned = [plan_run_files(s, out_dir, resume=resume, overwrite=overwrite) for s in specs]
-        if specs[0].jobs < jobs:
-            say(log, f"note: --jobs {jobs} capped at {specs[0].jobs}, the cores available")
-        for files in planned:
-            if _report_files(files, log):
-                if on_start is not None:
-                    on_start(files.spec)
-                runs.append(_run_one(files, out_dir, progress, log))
-                if on_result is not None:
-                    on_result(runs[-1])
+    for files in planned:
+        if _report_files(files, log):
+            if on_start is not None:
+                on_start(files.spec)
+            runs.append(_run_one(files, out_dir, progress, log))
+            if on_result is not None:
+                on_result(runs[-1])
     return runs
 
 
@@ -173,10 +181,9 @@ def search(
     p, the candidates (as ``tune`` writes them) and the history every method writes.
     ``random`` without a complex pair is :func:`tune` itself (it returns its TuneRuns).
     """
-    from .._files import locked_dir
+    from .._files import locked_dir, removed_if_left_empty
     from ..io.names import history_path, search_stem
     from ..io.results import check_new_files
-    from ..tuning.search import search_tables
 
     if method == "random" and not complex_pair:  # the paper's random search is `tune`'s
         cfg = config_of(config, sets, root_box(roots))
@@ -186,19 +193,28 @@ def search(
     specs = _search_specs(p, method, budget, roots, complex_pair, seed=seed, config=config,
                           sets=sets, v_law=v_law, controller=controller, jobs=jobs,
                           chunk_size=chunk_size, backend=backend)  # fmt: skip
-    out_dir = _out_dir(specs, out)
-    stems = [out_dir / search_stem(s.p, s.v_law, s.controller, method, complex_pair) for s in specs]
+    with removed_if_left_empty(out):  # a run that fails at once leaves no empty --out
+        out_dir = _out_dir(specs, out)
+        stems = [out_dir / search_stem(s.p, s.v_law, s.controller, method, complex_pair)
+                 for s in specs]  # fmt: skip
+        with locked_dir(out_dir, "out", "another 'linterp tune'"):
+            names = [f for s in stems for f in (s.with_name(s.name + ".parquet"), history_path(s))]
+            check_new_files(names, overwrite=overwrite)
+            return _search_each(specs, stems, method, population, progress, on_result)
+
+
+def _search_each(specs, stems, method, population, progress, on_result) -> list[SearchRun]:
+    """Each p's search and its two tables (one transaction per p)."""
+    from ..tuning.search import search_tables
+
     runs = []
-    with locked_dir(out_dir, "out", "another 'linterp tune'"):
-        names = [f for s in stems for f in (s.with_name(s.name + ".parquet"), history_path(s))]
-        check_new_files(names, overwrite=overwrite)
-        for spec, stem in zip(specs, stems, strict=True):
-            with bar(progress, f"p={spec.p} {method}", spec.n) as update:
-                res, trace, path = search_tables(spec, method, stem, population=population,
-                                                 progress=update)  # fmt: skip
-            runs.append(SearchRun(path, res, trace))
-            if on_result is not None:
-                on_result(runs[-1])
+    for spec, stem in zip(specs, stems, strict=True):
+        with bar(progress, f"p={spec.p} {method}", spec.n) as update:
+            res, trace, path = search_tables(spec, method, stem, population=population,
+                                             progress=update)  # fmt: skip
+        runs.append(SearchRun(path, res, trace))
+        if on_result is not None:
+            on_result(runs[-1])
     return runs
 
 

@@ -113,7 +113,17 @@ def run_guard():
         if files is None:  # before any run: the command's usual one line
             raise
         typer.echo(_stopped(exc, files), err=True)
-        raise typer.Exit(code=130 if isinstance(exc, KeyboardInterrupt) else 1) from None
+        raise typer.Exit(code=_stop_code(exc)) from None
+
+
+def _stop_code(exc) -> int:
+    """130 for Ctrl-C; 2 for a refused write (a full disk is reported as every other
+    refused write is, docs/reliability.md); 1 for a chunk that failed."""
+    from ..errors import WriteFailed
+
+    if isinstance(exc, KeyboardInterrupt):
+        return 130
+    return 2 if isinstance(exc, WriteFailed) else 1
 
 
 def _stopped(exc, files) -> str:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._files import staged_dir
 from ..io.names import history_path
 from ..io.results import write_history, write_tune
 from ..io.tables import stream_history
@@ -189,8 +190,9 @@ def search_tables(spec: RunSpec, method: str, stem: Path, *, population: int | N
     returns the result, the trace and the table's path."""
     res, trace = search_single(spec, method, spec.n, population, progress=progress)
     res.extra.update(draw_columns=spec.draw_columns, draws=f"method {method}")
-    path = write_tune(res, stem.parent, stem.name + ".parquet")
     hist = history_columns(trace, spec.draw_columns, seed=spec.seed,
                            gain_columns=res.param_columns)  # fmt: skip
-    write_history(hist, history_meta(spec, method, spec.n), history_path(stem))
-    return res, trace, path
+    with staged_dir(stem.parent) as stage:  # both tables, or neither (a full disk)
+        write_tune(res, stage, stem.name + ".parquet")
+        write_history(hist, history_meta(spec, method, spec.n), history_path(stage / stem.name))
+    return res, trace, stem.with_name(stem.name + ".parquet")
