@@ -25,7 +25,6 @@ never the best.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -163,7 +162,7 @@ class Table:
 def _open(path: Path, what: str):
     import pyarrow.parquet as pq
 
-    from .results import META_KEY, _open_parquet
+    from .results import META_KEY, _open_parquet, metadata_object
 
     if path.is_dir():
         raise LinterpError(
@@ -173,16 +172,7 @@ def _open(path: Path, what: str):
     raw = (table.schema.metadata or {}).get(META_KEY)
     if raw is None:
         raise LinterpError(f"results file '{path}' has no linterp metadata")
-    try:
-        meta = json.loads(raw)
-    except (ValueError, UnicodeDecodeError):
-        raise LinterpError(f"results file '{path}': its linterp metadata is not JSON") from None
-    if not isinstance(meta, dict):
-        kind = type(meta).__name__
-        raise LinterpError(
-            f"results file '{path}': its linterp metadata is a {kind}, not an object"
-        )
-    return table, meta
+    return table, metadata_object(path, raw)
 
 
 def read_table(path, accept=tuple(KINDS), what: str = "results", exact_rows: bool = False):

@@ -291,7 +291,8 @@ _META_TYPES = {
 _KIND_NAMES = {int: "an integer", (str, type(None)): "a string", str: "a string", dict: "an object"}
 
 
-def _tune_metadata(path: Path, raw: bytes) -> dict:
+def metadata_object(path: Path, raw: bytes) -> dict:
+    """A table's linterp metadata, which must be a JSON object, or one line saying why not."""
     try:
         meta = json.loads(raw)
     except (ValueError, UnicodeDecodeError):
@@ -301,6 +302,11 @@ def _tune_metadata(path: Path, raw: bytes) -> dict:
         raise LinterpError(
             f"results file '{path}': its linterp metadata is a {kind}, not an object"
         )
+    return meta
+
+
+def _tune_metadata(path: Path, raw: bytes) -> dict:
+    meta = metadata_object(path, raw)
     for key, kind in _META_TYPES.items():
         v = meta.get(key)
         if not isinstance(v, kind) or isinstance(v, bool):
