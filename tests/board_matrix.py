@@ -74,3 +74,34 @@ def hand_matrix() -> tuple[pd.DataFrame, pd.DataFrame]:
     fams = ["line"] * 8 + ["turn"] * 8
     matrix = make_matrix(costs, fams, status=status)
     return matrix, make_tuning(list(costs))
+
+
+IDS = ("li-p0", "li-p1", "li-p1-conditional", "li-p2", "vfo", "kanayama", "ramsete",
+       "ltvlqr", "stanley", "pursuit", "rpp")  # fmt: skip
+
+
+def synthetic_matrix(
+    controllers=IDS,
+    families=("line", "turn", "start", "mismatch"),
+    n_per_family: int = 20,
+    test_sets=("nominal", "robust"),
+    seed: int = 0,
+) -> pd.DataFrame:
+    """A seeded matrix of the benchmark's size and shape: controller i's cost is a
+    common per-scenario difficulty times a lognormal factor centred on 1 + 0.15·i, and
+    it fails with probability 0.02·i (every other failure never reaching)."""  # fmt: skip
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    fams = [f for f in families for _ in range(n_per_family)]
+    parts = []
+    for ts in test_sets:
+        hard = rng.lognormal(np.log(0.05), 0.6, len(fams))
+        costs, status = {}, {}
+        for i, ctrl in enumerate(controllers):
+            c = hard * rng.lognormal(np.log1p(0.15 * i), 0.3, len(fams))
+            fail = rng.random(len(fams)) < 0.02 * i
+            c[fail] = np.inf
+            costs[ctrl] = c
+            status[ctrl] = [("diverged" if j % 2 else "never_reached") if f else "ok"
+                            for j, f in enumerate(fail)]  # fmt: skip
+        parts.append(make_matrix(costs, fams, test_set=ts, status=status, seed=seed))
+    return pd.concat(parts, ignore_index=True)

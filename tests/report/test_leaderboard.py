@@ -11,12 +11,13 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
-from board_matrix import hand_matrix, make_matrix, make_tuning
+from board_matrix import IDS, hand_matrix, make_matrix, make_tuning, synthetic_matrix
 from scipy.stats import binomtest, wilcoxon
 
 from linterp.errors import LinterpError
 from linterp.report import leaderboard as lb
-from linterp.report.board_stats import leaderboard_table, pairwise_table
+from linterp.report.board_figures import pareto_front, winloss_grid
+from linterp.report.board_stats import add_win_counts, leaderboard_table, pairwise_table
 from linterp.report.markdown import table_problems
 from linterp.report.table1 import fmt
 from linterp.tuning.paired import holm
@@ -188,7 +189,8 @@ def test_writes_every_file_and_the_same_input_gives_the_same_bytes(tmp_path):
         if p.suffix == ".png":
             assert p.read_bytes()[:8] == PNG
     board = pd.read_parquet(tmp_path / "one" / "leaderboard.parquet")
-    pd.testing.assert_frame_equal(board, leaderboard_table(matrix, tuning))
+    want = add_win_counts(leaderboard_table(matrix, tuning), pairwise_table(matrix))
+    pd.testing.assert_frame_equal(board, want)
     text = (tmp_path / "one" / "leaderboard.md").read_text()
     assert table_problems(text) == []
     again = lb.write_leaderboard(matrix, tuning, tmp_path / "two", {"seed": 0})
@@ -285,3 +287,50 @@ def test_leaderboard_in_headless_chromium(tmp_path):
     expected = ",".join(top.sort_values("effort")["label"])
     assert expected != ",".join(top["label"])  # the click changes the order
     assert f'data-order="{expected}"' in dom
+
+
+def test_win_counts_and_the_win_loss_matrix_follow_the_verdicts():
+    matrix = synthetic_matrix(n_per_family=10, test_sets=("nominal",), seed=1)
+    pairs = pairwise_table(matrix, min_pairs=12)  # families of 10: only all is tested
+    n = len(IDS)
+    assert len(pairs) == n * (n - 1) // 2 and set(pairs["family"]) == {"all"}
+    board = add_win_counts(leaderboard_table(matrix, make_tuning(IDS)), pairs)
+    top = board[board["family"] == "all"]
+    assert (top["wins"] + top["ties"] + top["losses"] == n - 1).all()
+    assert (
+        top["wins"].sum() == top["losses"].sum() == (pairs["verdict"] != "indistinguishable").sum()
+    )
+    assert (board[board["family"] != "all"][["wins", "ties", "losses"]] == -1).all().all()
+    names = top["controller"].tolist()
+    grid = winloss_grid(pairs, names)
+    np.testing.assert_array_equal(grid, -grid.T)
+    np.testing.assert_array_equal(np.nansum(grid > 0, axis=1), top["wins"].to_numpy())
+    for r in pairs.itertuples():
+        i, j = names.index(r.a), names.index(r.b)
+        assert grid[i, j] == (
+            0 if r.verdict == "indistinguishable" else 1 if r.verdict == r.a else -1
+        )
+
+
+def test_pareto_front_by_hand():
+    effort = np.array([1.0, 2.0, 3.0, 2.5, 1.0, np.nan, 0.5])
+    cost = np.array([3.0, 2.0, 1.0, 2.5, 4.0, 0.1, np.inf])
+    # (2.5, 2.5) is dominated by (2, 2); (1, 4) by (1, 3); NaN and ∞ are never on it
+    assert pareto_front(effort, cost).tolist() == [True, True, True, False, False, False, False]
+    # a duplicate point does not dominate its twin
+    assert pareto_front(np.array([1.0, 1.0]), np.array([2.0, 2.0])).tolist() == [True, True]
+
+
+def test_leaderboard_from_a_benchmark_directory(tmp_path):
+    matrix, tuning = hand_matrix()
+    matrix.to_parquet(tmp_path / "matrix.parquet")
+    tuning.to_parquet(tmp_path / "tuning.parquet")
+    with pytest.raises(LinterpError, match="no benchmark.json"):
+        lb.leaderboard_from_dir(tmp_path)
+    (tmp_path / "benchmark.json").write_text(json.dumps({"confidence": 0.9, "method": "cmaes"}))
+    paths = lb.leaderboard_from_dir(tmp_path)
+    board = pd.read_parquet(paths[0])
+    k = board[(board["controller"] == "kanayama") & (board["family"] == "all")].iloc[0]
+    ci = binomtest(2, 16).proportion_ci(0.9, method="exact")  # the run's confidence
+    assert k["failure_high"] == pytest.approx(ci.high, abs=1e-12)
+    assert "method cmaes" in (tmp_path / "leaderboard.md").read_text()

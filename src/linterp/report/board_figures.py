@@ -26,6 +26,7 @@ __all__ = [
     "pareto_figure",
     "pareto_front",
     "winloss_figure",
+    "winloss_grid",
 ]
 
 _COLOURS = ("#000000", "#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00",
@@ -163,10 +164,11 @@ def _heat_panel(ax, part, fig) -> None:
     from matplotlib.colors import LogNorm
 
     fams = [f for f in dict.fromkeys(part["family"]) if f != "all"] + ["all"]
-    names = list(dict.fromkeys(part[part["family"] == "all"]["label"]))
+    top = part[part["family"] == "all"]  # ranked overall
+    names = top["controller"].tolist()
     grid = np.full((len(names), len(fams)), np.nan)
     for r in part.itertuples():
-        grid[names.index(r.label), fams.index(r.family)] = r.median
+        grid[names.index(r.controller), fams.index(r.family)] = r.median
     finite = grid[np.isfinite(grid) & (grid > 0)]
     lo, hi = (finite.min(), finite.max()) if finite.size else (1e-3, 1.0)
     shown = np.ma.masked_invalid(np.where(np.isfinite(grid), grid, np.nan))
@@ -179,7 +181,7 @@ def _heat_panel(ax, part, fig) -> None:
             ax.text(j, i, text, ha="center", va="center", fontsize=7,
                     color="k" if np.isinf(v) or v > np.sqrt(lo * hi) else "w")  # fmt: skip
     ax.set_xticks(range(len(fams)), fams, rotation=30, ha="right", fontsize=8)
-    ax.set_yticks(range(len(names)), names, fontsize=8)
+    ax.set_yticks(range(len(names)), top["label"].tolist(), fontsize=8)
     fig.colorbar(im, ax=ax, label="median cost (log)")
 
 
@@ -195,7 +197,7 @@ def heatmap_figure(board, target: Path) -> Path:
     return save_figure(fig, target, dpi=110)
 
 
-def _winloss_grid(pairs, names: list[str]) -> np.ndarray:
+def winloss_grid(pairs, names: list[str]) -> np.ndarray:
     """+1 where the row controller wins against the column, −1 where it loses, 0 where
     the two cannot be told apart, NaN on the diagonal."""
     grid = np.full((len(names), len(names)), np.nan)
@@ -209,7 +211,7 @@ def _winloss_grid(pairs, names: list[str]) -> np.ndarray:
 def _winloss_panel(ax, pairs, names, labels) -> None:
     from matplotlib.colors import ListedColormap
 
-    grid = _winloss_grid(pairs, names)
+    grid = winloss_grid(pairs, names)
     cmap = ListedColormap(["#D55E00", "0.85", "#009E73"])
     ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=-1.5, vmax=1.5)
     word = {1.0: "win", 0.0: "tie", -1.0: "loss"}

@@ -26,7 +26,7 @@ FIGURES = (
 
 _BOARD_HEAD = ("| rank | controller | n | median | P95 | CVaR0.9 | failed | failure rate "
                "[CI] | upper bound | never reached | diverged | reversing share | "
-               "time to reach (s) | effort |")  # fmt: skip
+               "time to reach (s) | effort | wins / ties / losses |")  # fmt: skip
 
 
 def _board_row(r, with_family: bool) -> str:
@@ -34,7 +34,8 @@ def _board_row(r, with_family: bool) -> str:
              fmt(r.cvar90), str(int(r.failures)),
              f"{fmt(r.failure_rate)} [{fmt(r.failure_low)}, {fmt(r.failure_high)}]",
              fmt(r.failure_upper), str(int(r.never_reached)), str(int(r.diverged)),
-             fmt(r.reversing_share), fmt(r.time_to_reach), fmt(r.effort)]  # fmt: skip
+             fmt(r.reversing_share), fmt(r.time_to_reach), fmt(r.effort),
+             "—" if r.wins < 0 else f"{r.wins} / {r.ties} / {r.losses}"]  # fmt: skip
     if with_family:
         cells.insert(0, cell(r.family))
     return "| " + " | ".join(cells) + " |"

@@ -24,6 +24,7 @@ __all__ = [
     "PAIR_COLUMNS",
     "TUNING_COLUMNS",
     "check_matrix",
+    "add_win_counts",
     "leaderboard_table",
     "pairwise_table",
     "scopes",
@@ -37,6 +38,7 @@ BOARD_COLUMNS = ("test_set", "plant", "family", "rank", "controller", "label", "
                  "p95", "cvar90", "failures", "failure_rate", "failure_low", "failure_high",
                  "failure_upper", "diverged", "never_reached", "reversing_share",
                  "time_to_reach", "effort")  # fmt: skip
+WIN_COLUMNS = ("wins", "ties", "losses")
 PAIR_COLUMNS = ("test_set", "plant", "family", "a", "b", "n", "n_nonzero", "a_better",
                 "b_better", "statistic", "p", "p_holm", "effect", "verdict")  # fmt: skip
 GROUP = ["test_set", "plant"]
@@ -187,3 +189,25 @@ def pairwise_table(matrix, alpha: float = 0.05, min_pairs: int = 6):
             head = {"test_set": ts, "plant": plant, "family": scope}
             rows += _pairs_of(names, costs, head, alpha)
     return pd.DataFrame(rows, columns=list(PAIR_COLUMNS))
+
+
+def add_win_counts(board, pairs):
+    """``board`` with :data:`WIN_COLUMNS`: per row, how many other controllers of its test
+    set, plant and scope it beats, cannot be told apart from, and loses to (the paired
+    verdicts); -1 in all three where the scope had no paired tests (too few scenarios)."""
+    counts: dict[tuple, list[int]] = {}
+    for r in pairs.itertuples():
+        for me, other in ((r.a, r.b), (r.b, r.a)):
+            c = counts.setdefault((r.test_set, r.plant, r.family, me), [0, 0, 0])
+            if r.verdict == "indistinguishable":
+                c[1] += 1
+            else:
+                c[0 if r.verdict == me else 2] += 1
+    keys = zip(board["test_set"], board["plant"], board["family"], board["controller"],
+               strict=True)  # fmt: skip
+    got = np.array([counts.get(k, [-1, -1, -1]) for k in keys], dtype=np.int64).reshape(-1, 3)
+    out = board.copy()
+    at = list(out.columns).index("effort") + 1
+    for j, col in enumerate(WIN_COLUMNS):
+        out.insert(at + j, col, got[:, j])
+    return out

@@ -21,7 +21,7 @@ from ..errors import LinterpError
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-__all__ = ["OUTPUTS", "write_leaderboard"]
+__all__ = ["OUTPUTS", "leaderboard_from_dir", "write_leaderboard"]
 
 OUTPUTS = ("leaderboard.parquet", "pairwise.parquet", "leaderboard.md", "leaderboard.html",
            "ecdf.png", "failure.png", "pareto.png", "heatmap.png", "winloss.png")  # fmt: skip
@@ -79,7 +79,7 @@ def write_leaderboard(
     Every file is written in a staging directory and renamed into ``out_dir`` at the end:
     an error leaves none of them (nor ``out_dir``, when this call created it)."""
     from .board_page import leaderboard_markdown
-    from .board_stats import leaderboard_table, pairwise_table
+    from .board_stats import add_win_counts, leaderboard_table, pairwise_table
     from .html import markdown_to_html
 
     if confidence is None:
@@ -87,6 +87,7 @@ def write_leaderboard(
     _check_options(alpha, confidence, min_pairs)
     board = leaderboard_table(matrix, tuning, confidence)
     pairs = pairwise_table(matrix, alpha, min_pairs)
+    board = add_win_counts(board, pairs)
     out_dir = Path(out_dir)
     with staged_dir(out_dir, what="out") as stage:
         _write_tables(board, pairs, stage)
@@ -96,3 +97,24 @@ def write_leaderboard(
         page = markdown_to_html(text, stage, "Benchmark leaderboard")
         (stage / "leaderboard.html").write_text(page, encoding="utf-8")
     return [out_dir / name for name in OUTPUTS]
+
+
+def leaderboard_from_dir(
+    directory: str | Path, out: str | Path | None = None, **options
+) -> list[Path]:
+    """The leaderboard of a finished benchmark directory (``matrix.parquet``,
+    ``tuning.parquet`` and ``benchmark.json``, as ``linterp benchmark`` writes them), into
+    ``out`` (default: the same directory); ``options`` go to :func:`write_leaderboard`."""
+    import json
+
+    import pandas as pd
+
+    d = Path(directory)
+    for name in ("matrix.parquet", "tuning.parquet", "benchmark.json"):
+        if not (d / name).is_file():
+            raise LinterpError(f"directory '{d}' has no {name}; is it a benchmark's --out?",
+                               param="directory")  # fmt: skip
+    meta = json.loads((d / "benchmark.json").read_text(encoding="utf-8"))
+    matrix = pd.read_parquet(d / "matrix.parquet")
+    tuning = pd.read_parquet(d / "tuning.parquet")
+    return write_leaderboard(matrix, tuning, Path(out) if out is not None else d, meta, **options)
