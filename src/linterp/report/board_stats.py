@@ -197,7 +197,7 @@ def add_win_counts(board, pairs):
     verdicts); -1 in all three where the scope had no paired tests (too few scenarios)."""
     counts: dict[tuple, list[int]] = {}
     for r in pairs.itertuples():
-        for me, other in ((r.a, r.b), (r.b, r.a)):
+        for me in (r.a, r.b):
             c = counts.setdefault((r.test_set, r.plant, r.family, me), [0, 0, 0])
             if r.verdict == "indistinguishable":
                 c[1] += 1
