@@ -334,3 +334,24 @@ def test_leaderboard_from_a_benchmark_directory(tmp_path):
     ci = binomtest(2, 16).proportion_ci(0.9, method="exact")  # the run's confidence
     assert k["failure_high"] == pytest.approx(ci.high, abs=1e-12)
     assert "method cmaes" in (tmp_path / "leaderboard.md").read_text()
+
+
+def test_one_controller_and_one_that_always_fails(tmp_path):
+    fams = ["a"] * 6
+    alone = make_matrix({"vfo": np.linspace(0.1, 0.6, 6)}, fams)
+    paths = lb.write_leaderboard(alone, make_tuning(["vfo"]), tmp_path / "one", {})
+    assert pd.read_parquet(paths[1]).empty
+    assert (pd.read_parquet(paths[0])[["wins", "ties", "losses"]] == -1).all().all()
+    assert "fewer than two controllers" in (tmp_path / "one" / "leaderboard.md").read_text()
+    costs = {"vfo": np.linspace(0.1, 0.6, 6), "rpp": np.full(6, np.inf)}
+    m = make_matrix(costs, fams).assign(reversing_share=np.nan)
+    lb.write_leaderboard(m, make_tuning(list(costs)), tmp_path / "two", {})
+    board = pd.read_parquet(tmp_path / "two" / "leaderboard.parquet")
+    rpp = _row(board, "rpp")
+    assert np.isinf(rpp["median"]) and np.isnan(rpp["effort"]) and rpp["failures"] == 6
+    assert np.isnan(rpp["reversing_share"])
+    assert rpp["rank"] == 2 and _row(board, "vfo")["rank"] == 1
+    pair = pd.read_parquet(tmp_path / "two" / "pairwise.parquet").iloc[0]
+    assert pair["verdict"] == "vfo" and pair["p"] == wilcoxon(np.ones(6), np.zeros(6)).pvalue
+    with pytest.raises(LinterpError, match="tuning lacks the column controller"):
+        lb.write_leaderboard(m, make_tuning(["vfo"]).drop(columns="controller"), tmp_path, {})

@@ -79,6 +79,11 @@ def _higher(c: np.ndarray, q: float) -> float:
     return float(np.quantile(c, q, method="higher")) if c.size else float("nan")
 
 
+def _mean_finite(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else float("nan")
+
+
 def summary(part, confidence: float) -> dict:
     """The statistics of one controller on one scope (module docstring)."""
     c = failed_cost(part)
@@ -95,7 +100,7 @@ def summary(part, confidence: float) -> dict:
         "failure_upper": exceedance_bound(k, n, confidence),
         "diverged": int((status == "diverged").sum()),
         "never_reached": int((status == "never_reached").sum()),
-        "reversing_share": float(np.nanmean(part["reversing_share"].to_numpy(dtype=float))),
+        "reversing_share": _mean_finite(part["reversing_share"].to_numpy(dtype=float)),
         "time_to_reach": _higher(np.where(np.isfinite(ttr), ttr, np.inf), 0.5),
         "effort": float(np.median(effort)) if effort.size else float("nan"),
     }  # fmt: skip
@@ -114,6 +119,8 @@ def _ranks(rows: list[dict]) -> None:
 
 
 def _tuning_facts(tuning) -> dict[str, dict]:
+    if len(tuning) and "controller" not in tuning.columns:
+        raise LinterpError("tuning lacks the column controller", param="tuning")
     out = {}
     for rec in tuning.to_dict("records"):
         out[str(rec["controller"])] = {c: rec.get(c, float("nan")) for c in TUNING_COLUMNS}
