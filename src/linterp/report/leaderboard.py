@@ -27,6 +27,10 @@ OUTPUTS = ("leaderboard.parquet", "pairwise.parquet", "leaderboard.md", "leaderb
            "ecdf.png", "failure.png", "pareto.png", "heatmap.png", "winloss.png")  # fmt: skip
 
 
+# the leaderboard's tables have 15 columns: a wider page, and numbers kept on one line
+_WIDE = "body { max-width: 110rem; } td { white-space: nowrap; }"
+
+
 def _check_options(alpha: float, confidence: float, min_pairs: int) -> None:
     if not 0 < alpha < 1:
         raise LinterpError(f"alpha must be in (0, 1); got {alpha!r}", param="alpha")
@@ -95,6 +99,7 @@ def write_leaderboard(
         text = leaderboard_markdown(board, pairs, meta, alpha, confidence)
         (stage / "leaderboard.md").write_text(text, encoding="utf-8")
         page = markdown_to_html(text, stage, "Benchmark leaderboard")
+        page = page.replace("</head>", f"<style>{_WIDE}</style>\n</head>", 1)
         (stage / "leaderboard.html").write_text(page, encoding="utf-8")
     return [out_dir / name for name in OUTPUTS]
 
