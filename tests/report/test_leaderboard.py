@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
-from board_matrix import IDS, hand_matrix, make_matrix, make_tuning, synthetic_matrix
+from board_matrix import IDS, LABELS, hand_matrix, make_matrix, make_tuning, synthetic_matrix
 from scipy.stats import binomtest, wilcoxon
 
 from linterp.errors import LinterpError
@@ -86,7 +86,8 @@ def test_a_failed_status_with_a_finite_cost_is_a_failure():
     assert x["failures"] == 1 and x["never_reached"] == 1
     assert x["median"] == 0.4 and np.isinf(x["p95"])  # 0.1, 0.3, 0.4, ∞
     pair = pairwise_table(m, min_pairs=99)
-    assert pair.iloc[0]["n_nonzero"] == 1 and pair.iloc[0]["b_better"] == 1
+    assert (pair.iloc[0]["a"], pair.iloc[0]["b"]) == ("y", "x")  # ranked: y above x
+    assert pair.iloc[0]["n_nonzero"] == 1 and pair.iloc[0]["a_better"] == 1
 
 
 def test_families_aggregate_into_all():
@@ -158,15 +159,21 @@ def _close_pair():
 def test_the_page_says_when_two_controllers_cannot_be_told_apart(tmp_path):
     matrix = _close_pair()
     pairs = pairwise_table(matrix)
-    row = pairs[(pairs["a"] == "li-p1") & (pairs["b"] == "vfo") & (pairs["family"] == "all")]
-    assert row.iloc[0]["p_holm"] >= 0.05 and row.iloc[0]["verdict"] == "indistinguishable"
-    beaten = pairs[(pairs["a"] == "kanayama") & (pairs["family"] == "all")]
-    assert set(beaten["verdict"]) == {"li-p1", "vfo"}
+    top = pairs[pairs["family"] == "all"]
+    # a is ranked above b: li-p1 and vfo (medians within 5 %) above kanayama
+    assert top["b"].iloc[-1] == "kanayama" and set(top["a"]) == {"li-p1", "vfo"}
+    row = top[top["b"] != "kanayama"].iloc[0]
+    assert row["p_holm"] >= 0.05 and row["verdict"] == "indistinguishable"
+    beaten = top[top["b"] == "kanayama"]
+    assert set(beaten["verdict"]) == {"li-p1", "vfo"} and (beaten["effect"] > 0).all()
     lb.write_leaderboard(matrix, make_tuning(["li-p1", "vfo", "kanayama"]), tmp_path, {})
     text = (tmp_path / "leaderboard.md").read_text()
-    q = fmt(row.iloc[0]["p_holm"])
-    assert f"cannot be told apart (Holm-adjusted p ≥ 0.05): LI p=1 and VFO (Holm p = {q})" in text
-    assert "VFO beats Kanayama" in text and "LI p=1 beats Kanayama" in text
+    first, second = (LABELS[row["a"]], LABELS[row["b"]])
+    want = f"cannot be told apart (Holm-adjusted p ≥ 0.05): {first} and {second} ({fmt(row['p_holm'])})"
+    assert want in text
+    q = {r.a: fmt(r.p_holm) for r in beaten.itertuples()}
+    assert f"VFO beats Kanayama ({q['vfo']})" in text
+    assert f"LI p=1 beats Kanayama ({q['li-p1']})" in text
 
 
 def test_an_unpaired_or_incomplete_matrix_is_refused(tmp_path):
@@ -301,6 +308,8 @@ def test_win_counts_and_the_win_loss_matrix_follow_the_verdicts():
         top["wins"].sum() == top["losses"].sum() == (pairs["verdict"] != "indistinguishable").sum()
     )
     assert (board[board["family"] != "all"][["wins", "ties", "losses"]] == -1).all().all()
+    rank = dict(zip(top["controller"], top["rank"], strict=True))
+    assert all(rank[r.a] <= rank[r.b] for r in pairs.itertuples())  # a ranked above b
     names = top["controller"].tolist()
     grid = winloss_grid(pairs, names)
     np.testing.assert_array_equal(grid, -grid.T)

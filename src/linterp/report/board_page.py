@@ -61,21 +61,32 @@ def _pair_table(pairs, labels: dict) -> list[str]:
     return lines
 
 
+def _grouped(rows: list[tuple[str, str, float]]) -> dict[str, list[str]]:
+    """``A beats B (p̃), C (p̃)``-style lists: pairs (first, second, Holm p) grouped by the
+    first name, in order of appearance."""
+    groups: dict[str, list[str]] = {}
+    for first, second, q in rows:
+        groups.setdefault(first, []).append(f"{second} ({fmt(q)})")
+    return groups
+
+
 def _verdict_words(pairs, labels: dict, alpha: float, scope: str) -> str:
-    """One paragraph: which pairs differ (and who is better), which cannot be told apart."""
+    """One paragraph: who beats whom (Holm p in brackets), and which pairs cannot be told
+    apart."""
     if pairs.empty:
         return f"{scope}: fewer than two controllers, nothing to compare."
     same = pairs[pairs["verdict"] == "indistinguishable"]
     differ = pairs[pairs["verdict"] != "indistinguishable"]
     parts = []
     if len(differ):
-        wins = [f"{labels[r.verdict]} beats {labels[r.b if r.verdict == r.a else r.a]} "
-                f"(Holm p = {fmt(r.p_holm)})" for r in differ.itertuples()]  # fmt: skip
-        parts.append("significant: " + "; ".join(wins))
+        wins = _grouped([(labels[r.verdict], labels[r.b if r.verdict == r.a else r.a], r.p_holm)
+                         for r in differ.itertuples()])  # fmt: skip
+        parts.append("significant (Holm p): " + "; ".join(
+            f"{w} beats {', '.join(v)}" for w, v in wins.items()))  # fmt: skip
     if len(same):
-        ties = [f"{labels[r.a]} and {labels[r.b]} (Holm p = {fmt(r.p_holm)})"
-                for r in same.itertuples()]  # fmt: skip
-        parts.append(f"cannot be told apart (Holm-adjusted p ≥ {alpha:g}): " + "; ".join(ties))
+        ties = _grouped([(labels[r.a], labels[r.b], r.p_holm) for r in same.itertuples()])
+        parts.append(f"cannot be told apart (Holm-adjusted p ≥ {alpha:g}): " + "; ".join(
+            f"{a} and {', '.join(v)}" for a, v in ties.items()))  # fmt: skip
     return f"{scope}: " + ". ".join(parts) + "."
 
 

@@ -150,13 +150,23 @@ def leaderboard_table(matrix, tuning, confidence: float = 0.95):
     return pd.DataFrame(rows, columns=[*BOARD_COLUMNS, *TUNING_COLUMNS])
 
 
-def _paired_costs(part) -> tuple[list[str], np.ndarray]:
-    """Controllers (sorted) and their costs, shape (controllers, scenarios), the scenarios
-    in one order for all (failures as +inf)."""
+def _board_order(part) -> list[str]:
+    """The controllers of one test set and plant in the order of their rank on all
+    families (median, CVaR_0.9, failure rate; then the id)."""
+    keys = {}
+    for ctrl, one in part.groupby("controller", sort=True):
+        c = failed_cost(one)
+        keys[str(ctrl)] = (_higher(c, 0.5), float(cvar(c, 0.9)), float(np.mean(~np.isfinite(c))))
+    return sorted(keys, key=lambda k: (*keys[k], k))
+
+
+def _paired_costs(part, order: list[str]) -> np.ndarray:
+    """The costs, shape (controllers in ``order``, scenarios), the scenarios in one order
+    for all (failures as +inf)."""
     part = part.sort_values(["controller", "scenario"], kind="stable")
-    names = sorted(part["controller"].astype(str).unique())
-    costs = failed_cost(part).reshape(len(names), -1)
-    return names, costs
+    costs = failed_cost(part).reshape(part["controller"].nunique(), -1)
+    ids = sorted(part["controller"].astype(str).unique())
+    return costs[[ids.index(name) for name in order]]
 
 
 def _verdict(row: dict, alpha: float) -> str:
@@ -180,7 +190,8 @@ def _pairs_of(names, costs, head: dict, alpha: float) -> list[dict]:
 
 def pairwise_table(matrix, alpha: float = 0.05, min_pairs: int = 6):
     """Every pair of controllers per test set, plant and scope (``all``, and each family
-    with at least ``min_pairs`` scenarios): :data:`PAIR_COLUMNS`. Holm's correction runs
+    with at least ``min_pairs`` scenarios): :data:`PAIR_COLUMNS`, ``a`` ranked above ``b``
+    on all families. Holm's correction runs
     over the pairs of one (test set, plant, scope); ``verdict`` names the better
     controller where the adjusted p is below ``alpha``, else ``indistinguishable``."""
     import pandas as pd
@@ -188,11 +199,12 @@ def pairwise_table(matrix, alpha: float = 0.05, min_pairs: int = 6):
     check_matrix(matrix)
     rows = []
     for (ts, plant), part in matrix.groupby(GROUP, sort=True):
+        names = _board_order(part)
         for scope in scopes(part):
             sub = part if scope == "all" else part[part["family"].astype(str) == scope]
             if scope != "all" and sub["scenario"].nunique() < min_pairs:
                 continue
-            names, costs = _paired_costs(sub)
+            costs = _paired_costs(sub, names)
             head = {"test_set": ts, "plant": plant, "family": scope}
             rows += _pairs_of(names, costs, head, alpha)
     return pd.DataFrame(rows, columns=list(PAIR_COLUMNS))
