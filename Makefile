@@ -117,40 +117,44 @@ baselines:
 # Robust tuning and held-out validation (docs/robust-tuning.md). Every row is chosen with
 # --best (the table's own objective, or its cost for a Table 1 file), never by row
 # number. `make robust` runs all of it, about 30 min on 2 free cores; its parts:
-#   robust-tune         n = 1000 candidates x S = 32 scenarios of the 'robust' set per
-#                       controller, cvar:0.9 (results/robust/tune_robust_*_{candidates,matrix}.parquet)
-#   robust-validate     Table 1 and robust gains on 1000 fresh 'robust' scenarios
+#   robust-tune         n = 1000 candidates x S = 32 scenarios of the $(ROBUST_SET) set per
+#                       controller, cvar:0.9 (results/robust/tune_$(ROBUST_SET)_*_{candidates,matrix}.parquet)
+#   robust-validate     Table 1 and robust gains on 1000 fresh $(ROBUST_SET) scenarios
 #   robust-offset       the same on the 'offset' set (results/robust/offset), and the
-#                       'robust' gains on 1000 fresh 'offset' scenarios (validate-offset)
+#                       robust gains on 1000 fresh 'offset' scenarios (validate-offset)
 #   robust-whole        tuned and validated under the whole-run cost (results/robust/whole,
 #                       validate-whole)
 #   robust-experiments  Sec. 5 with the robust gains, and each circle in its own run
 #   robust-summary      results/robust/summary.md and robust_validation.png, from the files
 # robust-validate and robust-experiments read the Table 1 files and `make baselines`'.
+# ROBUST_SET is robust-v1, the set the committed results/robust files were made with (the
+# packaged `robust` is now the question sets as declared families, docs/scenario-sets.md);
+# ROBUST_SET=robust tunes and validates on that one instead.
 ROBUST      = $(RESULTS)/robust
+ROBUST_SET ?= robust-v1
 ROBUST_TUNE = $(LINTERP) robust --n 1000 --n-scenarios 32 --objective cvar:0.9 --jobs $(JOBS) --quiet --overwrite
 VALIDATE    = $(LINTERP) validate --n-scenarios 1000 --seed 0 --best
 robust: robust-tune robust-validate robust-offset robust-whole robust-experiments robust-summary
 
 robust-tune:
-	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 0,1,2
-	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 0 --controller vfo
-	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 0 --controller kanayama
-	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 1,2 --antiwindup conditional
-	$(ROBUST_TUNE) --scenario-set robust --out $(ROBUST) --p 1,2 --antiwindup backcalc:0.3
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --p 0,1,2
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --p 0 --controller vfo
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --p 0 --controller kanayama
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --p 1,2 --antiwindup conditional
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --p 1,2 --antiwindup backcalc:0.3
 
 # labels table1_* (the Table 1 gains) and robust_* (the robust gains), as summary.md names them
 robust-validate:
 	for p in 0 1 2; do \
-	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(RESULTS)/tune_li_lsq_p$$p.parquet --label table1_li_p$$p && \
-	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(ROBUST)/tune_robust_li_p$${p}_candidates.parquet --label robust_li_p$$p || exit 1; \
+	  $(VALIDATE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --gains $(RESULTS)/tune_li_lsq_p$$p.parquet --label table1_li_p$$p && \
+	  $(VALIDATE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --gains $(ROBUST)/tune_$(ROBUST_SET)_li_p$${p}_candidates.parquet --label robust_li_p$$p || exit 1; \
 	done
 	for c in vfo kanayama; do \
-	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(RESULTS)/tune_$${c}_p0.parquet --label table1_$$c && \
-	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(ROBUST)/tune_robust_$${c}_p0_candidates.parquet --label robust_$$c || exit 1; \
+	  $(VALIDATE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --gains $(RESULTS)/tune_$${c}_p0.parquet --label table1_$$c && \
+	  $(VALIDATE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --gains $(ROBUST)/tune_$(ROBUST_SET)_$${c}_p0_candidates.parquet --label robust_$$c || exit 1; \
 	done
 	for s in li_p1_conditional li_p2_conditional li_p1_backcalc03 li_p2_backcalc03; do \
-	  $(VALIDATE) --scenario-set robust --out $(ROBUST) --gains $(ROBUST)/tune_robust_$${s}_candidates.parquet --label robust_$$s || exit 1; \
+	  $(VALIDATE) --scenario-set $(ROBUST_SET) --out $(ROBUST) --gains $(ROBUST)/tune_$(ROBUST_SET)_$${s}_candidates.parquet --label robust_$$s || exit 1; \
 	done
 
 robust-offset:
@@ -163,24 +167,24 @@ robust-offset:
 	done
 	for p in 0 1 2; do \
 	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(RESULTS)/tune_li_lsq_p$$p.parquet --label table1_li_p$$p && \
-	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(ROBUST)/tune_robust_li_p$${p}_candidates.parquet --label robust_li_p$$p || exit 1; \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(ROBUST)/tune_$(ROBUST_SET)_li_p$${p}_candidates.parquet --label robust_li_p$$p || exit 1; \
 	done
 	for c in vfo kanayama; do \
 	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(RESULTS)/tune_$${c}_p0.parquet --label table1_$$c && \
-	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(ROBUST)/tune_robust_$${c}_p0_candidates.parquet --label robust_$$c || exit 1; \
+	  $(VALIDATE) --scenario-set offset --out $(ROBUST)/validate-offset --gains $(ROBUST)/tune_$(ROBUST_SET)_$${c}_p0_candidates.parquet --label robust_$$c || exit 1; \
 	done
 
 # the best cvar:0.9 gains under the whole-run cost: tuned with --cost whole, so that
 # --best is that row (scripts/robust_cost_choice.py recomputes it from robust-tune's matrices)
 robust-whole:
-	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 0,1,2
-	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 1,2 --antiwindup conditional
-	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 0 --controller vfo
-	$(ROBUST_TUNE) --scenario-set robust --cost whole --out $(ROBUST)/whole --p 0 --controller kanayama
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --cost whole --out $(ROBUST)/whole --p 0,1,2
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --cost whole --out $(ROBUST)/whole --p 1,2 --antiwindup conditional
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --cost whole --out $(ROBUST)/whole --p 0 --controller vfo
+	$(ROBUST_TUNE) --scenario-set $(ROBUST_SET) --cost whole --out $(ROBUST)/whole --p 0 --controller kanayama
 	for s in li_p0 li_p1 li_p2 li_p1_conditional li_p2_conditional vfo kanayama; do \
 	  f=$$s; case $$s in vfo|kanayama) f=$${s}_p0;; esac; \
-	  $(VALIDATE) --scenario-set robust --cost whole --threshold 20 --out $(ROBUST)/validate-whole \
-	    --gains $(ROBUST)/whole/tune_robust_$${f}_candidates.parquet --label $$s || exit 1; \
+	  $(VALIDATE) --scenario-set $(ROBUST_SET) --cost whole --threshold 20 --out $(ROBUST)/validate-whole \
+	    --gains $(ROBUST)/whole/tune_$(ROBUST_SET)_$${f}_candidates.parquet --label $$s || exit 1; \
 	done
 
 # --gains robust exports the best cvar:0.9 rows of robust-tune to results/robust/gains first

@@ -11,7 +11,7 @@ a. whole process: ``linterp tune --p all --n 1000 --jobs 2 --out TMP --quiet``
 b. p = 2, n = 1e5, costs-only: ``tuning.tune(..., jobs=2)`` in a warm process (two
    threads of the compiled loop) against the C program on one core for the same draws;
    beside it ``jobs=1`` in ``--jobs1-runs`` rounds (the compiled loop's speed per core);
-c. robust tuning, ``linterp robust --p 0,1,2 --scenario-set robust --n 1000
+c. robust tuning, ``linterp robust --p 0,1,2 --scenario-set robust-v1 --n 1000
    --n-scenarios 32 --objective cvar:0.9 --jobs 2`` as a whole process, the compiled path
    against the numpy path (``LINTERP_NATIVE=0``). The numpy side is slow, so by default
    it runs ``--robust-numpy-runs`` times at n = 1000 and, for the median of ``--runs``,
@@ -230,7 +230,7 @@ def bench_throughput(exe, tmp: Path, n: int, runs: int, jobs1_runs: int) -> dict
 # -------------------------------------------------------------------------- (c) robust
 def robust_cmd(out: Path, n: int) -> list[str]:
     return [sys.executable, "-m", "linterp", "robust", "--p", "0,1,2", "--scenario-set",
-            "robust", "--n", str(n), "--n-scenarios", "32", "--objective", "cvar:0.9",
+            "robust-v1", "--n", str(n), "--n-scenarios", "32", "--objective", "cvar:0.9",
             "--jobs", "2", "--out", str(out), "--quiet"]  # fmt: skip
 
 
@@ -243,7 +243,7 @@ def _robust_once(tmp: Path, n: int, native: bool, tag: str) -> tuple[float, Path
 def _robust_matrix(out: Path, p: int):
     import pyarrow.parquet as pq
 
-    t = pq.read_table(out / f"tune_robust_li_p{p}_matrix.parquet")
+    t = pq.read_table(out / f"tune_robust-v1_li_p{p}_matrix.parquet")
     return {c: t[c].to_numpy(zero_copy_only=False) for c in ("sim", "scenario", "cost_reach",
                                                               "status")}  # fmt: skip
 

@@ -145,8 +145,8 @@ CASES = [
     {"name": "table1", "set": None, "S": 1, "controller": "li", "p": 0},
     {"name": "table1", "set": None, "S": 1, "controller": "li", "p": 1},
     {"name": "table1", "set": None, "S": 1, "controller": "li", "p": 2},
-    {"name": "robust", "set": "robust", "S": 32, "controller": "li", "p": 2},
-    {"name": "robust", "set": "robust", "S": 32, "controller": "kanayama", "p": 0},
+    {"name": "robust", "set": "robust-v1", "S": 32, "controller": "li", "p": 2},
+    {"name": "robust", "set": "robust-v1", "S": 32, "controller": "kanayama", "p": 0},
 ]
 
 

@@ -52,7 +52,7 @@ def _best(case: str, box: str, p: int, seeds: int, budget: int, jobs: int) -> di
         if case == "table1":
             _, tr = search_single(spec, "cmaes", budget)
         else:
-            _, tr = search_set(load_scenario_set("robust"), spec, "cmaes", budget, **ROBUST)
+            _, tr = search_set(load_scenario_set("robust-v1"), spec, "cmaes", budget, **ROBUST)
         b = int(np.argmin(tr.cost))
         if best is None or tr.cost[b] < best["cost"]:
             best = {"cost": float(tr.cost[b]), "roots": tr.draws[b].tolist(), "seed": seed}
@@ -82,7 +82,7 @@ def _costs(case: str, p: int, draws: np.ndarray, jobs: int, seed: int = 0) -> np
     spec = resolve_run(_config("open"), p, jobs=jobs, seed=seed)
     if case == "table1":
         return run_chunk(spec, draws, threads=jobs)["cost"]
-    ev = SetEvaluator(load_scenario_set("robust"), spec, **ROBUST)
+    ev = SetEvaluator(load_scenario_set("robust-v1"), spec, **ROBUST)
     return ev(draws)["cost"]
 
 

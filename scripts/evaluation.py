@@ -1,6 +1,6 @@
 """The must-show table of the evaluation: p = 0, 1, 2 under each packaged question set.
 
-For each set (approach, mismatch, limits, noise-delay, robust-families): LI p = 0, 1, 2
+For each set (approach, mismatch, limits, noise-delay, robust): LI p = 0, 1, 2
 tuned without anti-windup, p = 1, 2 with conditional integration, and VFO (C4), each the
 best of --n random candidates (linterp tune's draws, seed 0, the root box of
 configs/table1.toml) on --n-scenarios tuning scenarios by the set's stratified
@@ -28,7 +28,7 @@ from linterp.scenario.sets import load_scenario_set
 from linterp.tuning.evaluation import Entry, family_rows, tune_entry, validate_entries
 
 ROOT = Path(__file__).resolve().parents[1]
-SETS = ("approach", "mismatch", "limits", "noise-delay", "robust-families")
+SETS = ("approach", "mismatch", "limits", "noise-delay", "robust")
 TUNED = ((0, None, "li"), (1, None, "li"), (2, None, "li"), (1, "conditional", "li"),
          (2, "conditional", "li"), (0, None, "vfo"))  # fmt: skip
 

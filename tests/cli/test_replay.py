@@ -23,9 +23,9 @@ PNG = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def validated(tmp_path_factory):
     d = tmp_path_factory.mktemp("replay")
-    text = (SETS_DIR / "robust.toml").read_text().replace("duration = 40.0", "duration = 6.0")
+    text = (SETS_DIR / "robust-v1.toml").read_text().replace("duration = 40.0", "duration = 6.0")
     sset = d / "tiny.toml"
-    sset.write_text(text.replace('name = "robust"', 'name = "tiny"'))
+    sset.write_text(text.replace('name = "robust-v1"', 'name = "tiny"'))
     gains = write_tune(tune(small_config(), 1, n=6, seed=0, jobs=1), d)
     res = runner.invoke(app, ["validate", "--gains", str(gains), "--scenario-set", str(sset),
                               "--n-scenarios", "16", "--seed", "3", "--out", str(d), "--label", "v",

@@ -20,9 +20,9 @@ runner = CliRunner()
 
 
 def _tiny_set(tmp_path):
-    text = (SETS_DIR / "robust.toml").read_text().replace("duration = 40.0", "duration = 3.0")
+    text = (SETS_DIR / "robust-v1.toml").read_text().replace("duration = 40.0", "duration = 3.0")
     f = tmp_path / "tiny.toml"
-    f.write_text(text.replace('name = "robust"', 'name = "tiny"'))
+    f.write_text(text.replace('name = "robust-v1"', 'name = "tiny"'))
     return f
 
 
@@ -138,6 +138,27 @@ def test_experiment_gains_option(tmp_path):
     r = runner.invoke(app, ["robust", "--p", "1", "--n", "2", "--scenario-set", "offset", "--resume",
                             "--out", str(tmp_path)])  # fmt: skip
     assert r.exit_code == 2 and "No such option: --resume" in r.stderr  # robust has no resume
+
+
+def test_gains_robust_takes_the_packaged_robust_first_then_robust_v1(tmp_path):
+    # make robust tunes on robust-v1 (tune_robust-v1_*); --gains robust finds those when
+    # no table of the packaged robust set is there, and prefers robust's when both are
+    from linterp.experiments.gains import gains_directory, robust_gains_set
+
+    base = tmp_path / "robust"
+    base.mkdir()
+    assert robust_gains_set(tmp_path) == "robust"  # none: the message names robust
+    sset = _tiny_set(tmp_path)
+    r = runner.invoke(app, ["robust", "--p", "1", "--n", "4", "--n-scenarios", "2", "--scenario-set",
+                            str(sset), "--cost", "whole", "--out", str(base)])  # fmt: skip
+    assert r.exit_code == 0, r.output
+    tiny = base / "tune_tiny_li_p1_candidates.parquet"
+    v1 = base / "tune_robust-v1_li_p1_candidates.parquet"
+    v1.write_bytes(tiny.read_bytes())
+    assert robust_gains_set(tmp_path) == "robust-v1"
+    assert (gains_directory("robust", tmp_path, "robust-v1") / "tune_li_lsq_p1.parquet").is_file()
+    (base / "tune_robust_li_p1_candidates.parquet").write_bytes(tiny.read_bytes())
+    assert robust_gains_set(tmp_path) == "robust"
 
 
 @pytest.mark.parametrize(

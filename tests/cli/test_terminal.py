@@ -38,9 +38,9 @@ def test_tune_hears_the_start_before_the_run_and_the_result_after(tmp_path):
 
 
 def test_robust_bar_moves_in_at_least_four_blocks_per_worker(tmp_path):
-    text = (SETS_DIR / "robust.toml").read_text().replace("duration = 40.0", "duration = 2.0")
+    text = (SETS_DIR / "robust-v1.toml").read_text().replace("duration = 40.0", "duration = 2.0")
     sset = tmp_path / "tiny.toml"
-    sset.write_text(text.replace('name = "robust"', 'name = "tiny"'))
+    sset.write_text(text.replace('name = "robust-v1"', 'name = "tiny"'))
     events = []
     robust_tune(p=0, scenario_set=str(sset), n=40, n_scenarios=2, jobs=1, backend="sequential",
                 out=tmp_path, progress=_recorder(events), config=small_config(),

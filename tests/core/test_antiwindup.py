@@ -318,7 +318,7 @@ def test_robust_antiwindup_takes_the_limits_of_the_sets_pioneer():
     from linterp.scenario.sets import load_scenario_set
     from linterp.tuning.robust import antiwindup_for_set, set_plant
 
-    sset = load_scenario_set("robust")
+    sset = load_scenario_set("robust-v1")
     plant = set_plant(sset)
     opts, tag = antiwindup_for_set(sset, "backcalc:0.3")
     assert tag == "_backcalc03"

@@ -258,7 +258,7 @@ def test_scenario_costs_equal_the_numpy_metrics(aw):
     from linterp.scenario.sets import load_scenario_set
     from linterp.tuning import robust
 
-    sset = load_scenario_set("robust")
+    sset = load_scenario_set("robust-v1")
     scenarios = sset.draw(0, 6)
     opts = robust.antiwindup_for_set(sset, aw)[0]
     cfg = load_config("configs/table1.toml")

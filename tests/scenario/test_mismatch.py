@@ -191,7 +191,7 @@ def test_question_sets_ask_one_question_each():
 def test_composed_set_keeps_each_members_draw():
     from linterp.scenario.sets import load_scenario_set
 
-    rf = load_scenario_set("robust-families")
+    rf = load_scenario_set("robust")
     assert "limits:squares" in rf.families.unpassable and rf.families.stratify
     members = {m.name: m for m, _ in rf.members}
     for sc in rf.draw(3, 24):

@@ -53,14 +53,14 @@ def test_packaged_sets_load():
     # the three sets of the redesign and the question sets of the evaluation
     assert packaged_sets() == sorted(
         ["nominal", "offset", "robust", "approach", "mismatch", "limits", "noise-delay",
-         "robust-families"]
+         "robust-v1"]
     )  # fmt: skip
     for name in packaged_sets():
         s = load_scenario_set(name)
         assert s.name == name and s.n_steps == round(s.duration / s.Ts)
 
 
-@pytest.mark.parametrize("name", ["offset", "robust", "mismatch", "noise-delay", "robust-families"])
+@pytest.mark.parametrize("name", ["offset", "robust-v1", "mismatch", "noise-delay", "robust"])
 def test_draws_reproducible_and_chunking_invariant(name):
     s = load_scenario_set(name)
     whole = s.draw(7, 10)
@@ -79,7 +79,7 @@ def test_draws_reproducible_and_chunking_invariant(name):
 
 
 def test_robust_draws_cover_the_declared_ranges():
-    s = load_scenario_set("robust")
+    s = load_scenario_set("robust-v1")
     draws = s.draw(0, 200)
     kinds = {d.kind for d in draws}
     assert kinds == {"sinusoid", "circle", "line", "square", "lemniscate"}
@@ -166,11 +166,11 @@ def test_support_containing_the_circles_is_refused():
 
 
 def test_support_containing_the_square_and_the_disturbance_is_refused():
-    data = copy.deepcopy(_raw("robust"))
+    data = copy.deepcopy(_raw("robust-v1"))
     data["trajectory"][3]["side"] = [1.0, 3.0]
     with pytest.raises(LinterpError, match="'square'"):
         check_held_out(parse_scenario_set(data))
-    data = copy.deepcopy(_raw("robust"))
+    data = copy.deepcopy(_raw("robust-v1"))
     data["initial"]["offset"] = [0.0, 2.0]  # on-reference, moving starts, disturbance on
     with pytest.raises(LinterpError, match="'disturbance'"):
         check_held_out(parse_scenario_set(data))
@@ -193,7 +193,7 @@ def test_csv_file_of_the_square_is_refused(tmp_path):
     check_held_out(parse_scenario_set(data, base=tmp_path))
 
 
-_ROBUST = load_scenario_set("robust")
+_ROBUST = load_scenario_set("robust-v1")
 
 
 @settings(max_examples=15, deadline=None)

@@ -109,7 +109,7 @@ def test_robust_evaluation_gives_the_same_bits_on_every_backend(backend, request
     from linterp.tuning.robust import evaluate
 
     cfg = load_config(TABLE1, [])
-    sset = load_scenario_set("robust")
+    sset = load_scenario_set("robust-v1")
     sset = dc.replace(sset, n_steps=int(round(3.0 / sset.Ts)))
     draws = draw(resolve_run(cfg, 1, n=5, seed=4))
     kw = dict(n_scenarios=3, seed=1)

@@ -22,7 +22,9 @@ runner = CliRunner()
 
 def _tiny_set(tmp_path, duration="2.0"):
     text = (
-        (SETS_DIR / "robust.toml").read_text().replace("duration = 40.0", f"duration = {duration}")
+        (SETS_DIR / "robust-v1.toml")
+        .read_text()
+        .replace("duration = 40.0", f"duration = {duration}")
     )
     f = tmp_path / "tiny.toml"
     f.write_text(text)

@@ -45,7 +45,7 @@ def _single(sset, sc, controller, p, row, reach):
 
 @pytest.mark.parametrize(("controller", "p"), [("li", 1), ("vfo", 0), ("kanayama", 0)])
 def test_cost_matrix_equals_single_runs(controller, p):
-    sset = _short("robust")
+    sset = _short("robust-v1")
     draws = _draw(CFG, p, 2, 3, controller)
     res = evaluate(sset, controller, p, draws, CFG, n_scenarios=3, seed=0, reach_distance=0.3)
     scen = sset.draw(0, 3)
@@ -75,7 +75,7 @@ def test_nominal_set_reproduces_table1_tuning_costs():
 
 
 def test_chunking_jobs_and_backend_do_not_change_the_matrix():
-    sset = _short("robust", 5.0)
+    sset = _short("robust-v1", 5.0)
     draws = _draw(CFG, 2, 5, 1)
     a = evaluate(sset, "li", 2, draws, CFG, n_scenarios=4, seed=2)
     b = evaluate(sset, "li", 2, draws, CFG, n_scenarios=4, seed=2, chunk_size=2, jobs=2,
@@ -87,7 +87,7 @@ def test_chunking_jobs_and_backend_do_not_change_the_matrix():
 
 
 def test_divergence_makes_a_candidate_infeasible():
-    sset = _short("robust", 5.0)
+    sset = _short("robust-v1", 5.0)
     res = evaluate(sset, "li", 0, np.array([[0.9], [0.95]]), CFG, n_scenarios=3, seed=0)
     res.columns["diverged_at"][1] = 7  # candidate 0, scenario 1 diverged
     res.columns["cost_whole"][1] = np.inf
@@ -123,7 +123,7 @@ def test_an_evaluation_too_large_for_memory_is_refused_with_its_size():
 
 @pytest.mark.parametrize("backend", ["sequential", "threads"])
 def test_progress_counts_the_candidates_as_chunks_finish_and_changes_nothing(backend):
-    sset = _short("robust", 5.0)
+    sset = _short("robust-v1", 5.0)
     draws = _draw(CFG, 1, 7, 3)
     counts = []
     kw = dict(n_scenarios=2, seed=1, chunk_size=2, jobs=2, backend=backend)

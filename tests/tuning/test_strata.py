@@ -100,5 +100,5 @@ def test_bad_families_section(fam, msg):
 
 
 def test_packaged_robust_draws_unchanged_by_the_families_field():
-    sc = load_scenario_set("robust").draw(0, 1)[0]
+    sc = load_scenario_set("robust-v1").draw(0, 1)[0]
     assert sc.family.startswith(sc.kind + "/")

@@ -103,8 +103,9 @@ _Set = Annotated[
     str,
     typer.Option(
         "--scenario-set",
-        help="Every candidate on --n-scenarios scenarios of this set (nominal, offset, robust "
-        "or a TOML file; docs/robust-tuning.md).",
+        help="Every candidate on --n-scenarios scenarios of this set (a packaged set: nominal, "
+        "offset, robust, approach, mismatch, limits, noise-delay, robust-v1; or a TOML file; "
+        "docs/scenario-sets.md).",
     ),
 ]
 _N = Annotated[
@@ -257,7 +258,10 @@ def validate(
         ),
     ],
     scenario_set: Annotated[
-        str, typer.Option("--scenario-set", help="nominal, offset, robust or a TOML file.")
+        str,
+        typer.Option(
+            "--scenario-set", help="A packaged set (nominal, offset, robust, …) or a TOML file."
+        ),
     ],
     sim: Annotated[
         int | None, typer.Option(help="Row (sim) of the gains file; default --best.")

@@ -37,7 +37,7 @@ _ScenarioSet = Annotated[
     str | None,
     typer.Option(
         "--scenario-set",
-        help="Rebuild a scenario of this set (nominal, offset, robust or a TOML file) and run "
+        help="Rebuild a scenario of this set (a packaged set: nominal, offset, robust, …; or a TOML file) and run "
         "--gains on it.",
     ),
 ]

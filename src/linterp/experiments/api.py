@@ -74,11 +74,12 @@ def run_experiments(
     if Path(out).exists() and not Path(out).is_dir():  # before --gains robust writes its files
         raise LinterpError(f"out '{out}' exists and is not a directory", param="out")
     if gains is not None and Path(gains).suffix != ".toml":  # which tuning (docs/robust-tuning.md)
-        from .gains import check_robust_labels, gains_directory
+        from .gains import check_robust_labels, gains_directory, robust_gains_set
 
+        gains_set = robust_gains_set(results)
         if gains == "robust":
-            check_robust_labels(labels, results)
-        results = gains_directory(gains, results)
+            check_robust_labels(labels, results, gains_set)
+        results = gains_directory(gains, results, gains_set)
     specs = resolve_specs(cfg, labels, results)
     out_dir = ensure_writable_dir(out)
     for spec in specs:

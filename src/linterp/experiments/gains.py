@@ -8,10 +8,23 @@ from ..errors import LinterpError
 from ..io.names import robust_candidates
 from ..report.robust import export_best_gains
 
-__all__ = ["check_robust_labels", "gains_directory", "gains_file_overrides"]
+__all__ = ["check_robust_labels", "gains_directory", "gains_file_overrides", "robust_gains_set"]
 
 # the robust candidates table each Sec. 5 label takes its gains from (io.names.ROBUST_STEMS)
 _ROBUST_STEM_OF = {"C1": "li_p0", "C2": "li_p1", "C3": "li_p2", "C4": "vfo_p0", "C5": "kanayama_p0"}
+# the sets whose robust gains ``--gains robust`` takes, in order of preference: the packaged
+# `robust`, then `robust-v1` (the former `robust`, which `make robust` tunes on)
+ROBUST_GAIN_SETS = ("robust", "robust-v1")
+
+
+def robust_gains_set(results: Path | None) -> str:
+    """The scenario set of ``--gains robust``: the first of :data:`ROBUST_GAIN_SETS` with a
+    candidates table in ``RESULTS/robust`` (``robust`` when there is none, for the message)."""
+    base = (Path(results) if results is not None else Path("results")) / "robust"
+    for name in ROBUST_GAIN_SETS:
+        if any(f.is_file() for f in robust_candidates(base, name)):
+            return name
+    return ROBUST_GAIN_SETS[0]
 
 
 def check_robust_labels(labels, results: Path | None, scenario_set: str = "robust") -> None:

@@ -369,7 +369,8 @@ def _listed_sets() -> list[str]:
 
 
 def load_scenario_set(scenario_set: str | Path) -> ScenarioSet:
-    """A packaged set by name (nominal, offset, robust) or a TOML file, validated."""
+    """A packaged set by name (nominal, offset, robust, …: :func:`packaged_sets`) or a TOML
+    file, validated."""
     path = Path(scenario_set)
     if not path.suffix and (SETS_DIR / f"{scenario_set}.toml").is_file():
         path = SETS_DIR / f"{scenario_set}.toml"
