@@ -20,6 +20,7 @@ from ..errors import LinterpError
 from ..io.kinds import read_table
 from ..io.names import find_tune_files, tune_filename
 from .convergence import convergence_section
+from .evaluation import evaluation_section
 from .html import write_html
 from .markdown import cell
 from .plots import PAPER_MINIMA, cost_vs_roots, fig2
@@ -419,6 +420,7 @@ def _write_report(results, out, files, frames, metas, paper, robust, log) -> lis
     figures = _figures(out, frames, metas, paper_frames)
     text = render(frames, metas, paper_frames, figures, sources)
     text += convergence_section(results, out, metas[min(metas)]["v_law"], sorted(files))
+    text += evaluation_section(results, frames, metas)  # margins; RESULTS/evaluation if there
     if robust:
         text += robust_section(results / "robust", out)
     target = out / "report.md"

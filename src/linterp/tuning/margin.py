@@ -99,13 +99,15 @@ def margin(cost: Callable, point, *, ball: float = 0.005, cliff_factor: float = 
 
 
 def table1_cost(p: int, config="configs/table1.toml", controller=None) -> Callable:
-    """The cost of eq. (25) on the Table 1 scenario (the config's) as a function of
-    draws (m, d): the root draws of ``controller`` (LI, or its complex-pair family)."""
-    from ..scenario.config import load_config
+    """The cost of eq. (25) on the Table 1 scenario (the config's: a path or a loaded
+    :class:`~linterp.scenario.config.Config`) as a function of draws (m, d): the root draws
+    of ``controller`` (LI, or its complex-pair family)."""
+    from ..scenario.config import Config, load_config
     from .sampling import run_chunk
     from .spec import resolve_run
 
-    spec = resolve_run(load_config(config), p, controller=controller, jobs=1, backend="sequential")
+    cfg = config if isinstance(config, Config) else load_config(config)
+    spec = resolve_run(cfg, p, controller=controller, jobs=1, backend="sequential")
 
     def cost(draws: np.ndarray) -> np.ndarray:
         draws = np.atleast_2d(draws)
