@@ -545,3 +545,36 @@ def test_summary_tables_render(short_runs):
 
     text = short_runs[2].read_text()
     assert table_problems(text) == [] and text.count("\n|---") >= 4
+
+
+def test_summary_gives_the_reversing_share_of_each_run(short_runs):
+    """The share of samples with V < 0, per controller: in each experiment's table and in
+    the headline, equal to the share counted on the stored time series."""
+    out, runs, summary = short_runs
+    text = summary.read_text()
+    head = text.split("Share of the samples with V < 0")[1].split("\n## ")[0]
+    for name in ("square", "circles"):
+        rows = _table(text, name)
+        hrow = re.search(rf"\| {name} \|(.*)\|", head).group(1).split("|")
+        for i, lab in enumerate(("C1", "C2", "C3", "C4", "C5")):
+            df, _ = read_parquet(out / f"{name}_{lab}.parquet")
+            V = df["V"].to_numpy(float)
+            share = (V[np.isfinite(V)] < 0).sum() / np.isfinite(V).sum()
+            assert rows[lab][-1] == f"{100 * share:.1f} %" == hrow[i].strip()
+    mdf, meta = read_parquet(out / "disturbance_metrics.parquet")
+    df, _ = read_parquet(out / "disturbance_C1.parquet")
+    V = df["V"].to_numpy(float)
+    row = mdf[(mdf["controller"] == "C1") & (mdf["seed"] == meta["representative"])]
+    assert row["reversing_share"].item() == pytest.approx((V[np.isfinite(V)] < 0).mean(), abs=1e-12)
+
+
+def test_reversing_share_of_a_run_built_to_reverse():
+    from linterp.report.experiments import frame_metrics, reversing_share
+
+    # backwards for 3 of 4 commands; the last sample holds no command (NaN)
+    df = pd.DataFrame({"V": [-0.2, -0.1, 0.3, -0.05, np.nan], "W": [0.0] * 5,
+                       "e_x": [0.1] * 5, "e_y": [0.0] * 5, "in_window": [True] * 5})  # fmt: skip
+    assert reversing_share(df["V"].to_numpy()) == 0.75
+    assert frame_metrics(df, 0.1)["reversing"] == 0.75
+    assert np.isnan(reversing_share(np.array([np.nan])))
+    assert reversing_share(np.array([0.0, 0.1])) == 0.0  # standing still is not reversing

@@ -11,7 +11,7 @@ C4: VFO; C5: Kanayama) against one reference and one plant and writes
   its gains and their source, the plant, the status and the scenario;
 * ``disturbance_metrics.parquet`` — for the disturbance experiment, one row per
   (controller, seed): ``controller, seed, cost, iae, ise, effort, peak_V, peak_W,
-  status``;
+  status, reversing_share`` (the share of the run's commands with V < 0);
 * ``disturbance_band.parquet`` — the same seeds over time, for the figure: per
   controller, quantity (``x, y, e, cum_cost, V, W``) and sample, the 10 %, 50 % and 90 %
   quantiles over the seeds (``t, controller, quantity, q_lo, q50, q_hi``; a diverged
@@ -143,6 +143,13 @@ def _time_series(res: SimulationResult, run: int, segment):
     return pd.DataFrame(cols)
 
 
+def _reversing(res: SimulationResult) -> np.ndarray:
+    """Per run: the share of its finite commands V with V < 0 (driving backwards)."""
+    V = np.asarray(res.V, dtype=float)
+    fin = np.isfinite(V)
+    return np.where(fin, V < 0, False).sum(axis=0) / np.maximum(fin.sum(axis=0), 1)
+
+
 def _peaks(res: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
     return np.abs(res.V).max(axis=0), np.abs(res.W).max(axis=0)
 
@@ -173,6 +180,7 @@ def _metrics_frame(scen: Scenario, specs: list[ControllerSpec], results: dict, r
         cols = {"controller": spec.label, "seed": np.arange(d.runs, dtype=np.int64)}
         cols |= r.metrics()
         cols |= {"peak_V": pv, "peak_W": pw, "status": r.status}
+        cols["reversing_share"] = _reversing(r)
         rows.append(pd.DataFrame(cols))
     meta = {
         "experiment": scen.name,
