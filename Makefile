@@ -23,7 +23,8 @@ test:
 # Table 1 and Fig. 2: tune p = 0, 1, 2 with the stable V law and with the literal `paper`
 # law (same seed, same roots), then the report (results/report/report.md + PNGs), which
 # only reads them (--no-robust: not results/robust either, so a re-run on a clone
-# leaves `git status` clean; the robust tables are `make robust`'s summary.md).
+# leaves `git status` clean; the robust tables are `make robust`'s summary.md) and the
+# committed results/evaluation tables (its margins and evaluation sections).
 table1:
 	$(LINTERP) tune --p all --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --quiet --overwrite
 	$(LINTERP) tune --p all --n $(N) --jobs $(JOBS) --config $(CONFIG) --out $(RESULTS) --v-law paper --quiet --overwrite

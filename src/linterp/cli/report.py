@@ -28,7 +28,8 @@ def report(
         bool,
         typer.Option(
             help="Add the 'Robust tuning' section from RESULTS/robust when it holds robust "
-            "tuning or validation files (make robust); --no-robust: Table 1 files only."
+            "tuning or validation files (make robust); --no-robust leaves it out (the margins "
+            "and the RESULTS/evaluation section stay)."
         ),
     ] = True,
 ):
