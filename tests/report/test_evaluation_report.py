@@ -132,3 +132,20 @@ def test_the_report_gives_the_margins_of_its_table1_optima(small_report):
         line = [ln for ln in part.splitlines() if ln.startswith(f"| Table 1 p={p} |")][0]
         assert f"| {m.cost:.4g} | {m.worst_in_ball:.4g} |" in line
         assert ("**yes**" in line) == m.flagged
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ("set,window\nq,reach\n", "has no column 'controller'"),
+        (b"\xff\xfe\x00bad", "cannot be read"),
+    ],
+)
+def test_a_bad_evaluation_table_is_one_error_line(tmp_path, content, fragment):
+    from linterp.errors import LinterpError
+
+    (tmp_path / "evaluation").mkdir()
+    f = tmp_path / "evaluation" / "evaluation.csv"
+    f.write_bytes(content if isinstance(content, bytes) else content.encode())
+    with pytest.raises(LinterpError, match=fragment):
+        evaluation_section(tmp_path, {}, {})

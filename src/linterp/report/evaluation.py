@@ -48,15 +48,37 @@ _YN = {True: "holds", False: "fails", None: "—"}
 def read_evaluation(directory: str | Path):
     """``(rows, optima)`` DataFrames of ``directory``'s evaluation.csv and optima.csv, or
     ``None`` when there is no evaluation.csv (optima: ``None`` when absent)."""
-    import pandas as pd
-
     d = Path(directory)
     if not (d / "evaluation.csv").is_file():
         return None
-    rows = pd.read_csv(d / "evaluation.csv", keep_default_na=False, na_values=[""])
+    rows = _read_csv(d / "evaluation.csv", _ROW_COLUMNS, keep_default_na=False, na_values=[""])
     rows["unpassable"] = rows["unpassable"].astype(str) == "True"
-    optima = pd.read_csv(d / "optima.csv") if (d / "optima.csv").is_file() else None
+    f = d / "optima.csv"
+    optima = _read_csv(f, _OPTIMA_COLUMNS) if f.is_file() else None
     return rows, optima
+
+
+_ROW_COLUMNS = ("set", "window", "controller", "gains", "family", "unpassable", "median",
+                "cvar0.9", "median_common", "cvar0.9_common", "infinite", "reversing_share",
+                "peak_error_median")  # fmt: skip
+_OPTIMA_COLUMNS = ("set", "controller", "gains", "feasible", "objective", "gain_values",
+                   "worst_in_ball", "cliff_in_ball")  # fmt: skip
+
+
+def _read_csv(path: Path, columns: tuple, **kw):
+    """A table of the evaluation, refused in one line if it cannot be read or lacks a column."""
+    import pandas as pd
+
+    from ..errors import LinterpError
+
+    try:
+        df = pd.read_csv(path, **kw)
+    except (OSError, UnicodeDecodeError, ValueError, pd.errors.ParserError) as exc:
+        raise LinterpError(f"evaluation table '{path}' cannot be read: {exc}") from None
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise LinterpError(f"evaluation table '{path}' has no column {missing[0]!r}")
+    return df
 
 
 def _by(rows, gains: str, ctrl: str, fam: str, col: str) -> float:

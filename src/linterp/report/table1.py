@@ -378,7 +378,8 @@ def make_report(
 
     With ``paper_law`` the ``tune_li_paper_p*.parquet`` files of the same p must be there.
     With ``robust`` the "Robust tuning" section is added when ``results/robust`` holds its
-    files; without, the report depends on the Table 1 files alone (``make table1``).
+    files; without, the report depends on the Table 1 files and, when present, the
+    ``results/evaluation`` tables alone (``make table1``).
     Every input is read before ``out`` is created: a bad file leaves no empty directory.
     """
     log = log or (lambda _line: None)
