@@ -20,6 +20,7 @@ from ..errors import LinterpError
 from ..io.kinds import read_table
 from ..io.names import find_tune_files, tune_filename
 from .convergence import convergence_section
+from .evaluation import evaluation_section
 from .html import write_html
 from .markdown import cell
 from .plots import PAPER_MINIMA, cost_vs_roots, fig2
@@ -377,7 +378,8 @@ def make_report(
 
     With ``paper_law`` the ``tune_li_paper_p*.parquet`` files of the same p must be there.
     With ``robust`` the "Robust tuning" section is added when ``results/robust`` holds its
-    files; without, the report depends on the Table 1 files alone (``make table1``).
+    files; without, the report depends on the Table 1 files and, when present, the
+    ``results/evaluation`` tables alone (``make table1``).
     Every input is read before ``out`` is created: a bad file leaves no empty directory.
     """
     log = log or (lambda _line: None)
@@ -419,6 +421,7 @@ def _write_report(results, out, files, frames, metas, paper, robust, log) -> lis
     figures = _figures(out, frames, metas, paper_frames)
     text = render(frames, metas, paper_frames, figures, sources)
     text += convergence_section(results, out, metas[min(metas)]["v_law"], sorted(files))
+    text += evaluation_section(results, frames, metas)  # margins; RESULTS/evaluation if there
     if robust:
         text += robust_section(results / "robust", out)
     target = out / "report.md"
