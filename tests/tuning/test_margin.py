@@ -52,3 +52,32 @@ def test_bad_arguments():
         margin(cliff(1.0), [0.5, 0.8], ball=0.0)
     with pytest.raises(LinterpError, match="no finite cost"):
         margin(cliff(0.4), [0.5, 0.8])
+
+
+def test_a_capped_ball_keeps_the_centre_and_the_axes_and_is_seeded():
+    """Above the cap the ball is the centre, the 2d axis points and seeded corners; at or
+    below it, the whole grid {-b, 0, b}^d as before."""
+    from linterp.tuning.margin import ball_grid
+
+    full = ball_grid(3, 0.005, max_points=81)
+    assert full.shape == (27, 3)
+    capped = ball_grid(7, 0.005, max_points=81, seed=3)
+    assert capped.shape == (81, 7)
+    assert np.all(capped[0] == 0)
+    np.testing.assert_array_equal(capped[1:15], np.vstack([-0.005 * np.eye(7), 0.005 * np.eye(7)]))
+    assert np.all(np.abs(capped[15:]) == 0.005)  # corners of the cube
+    np.testing.assert_array_equal(capped, ball_grid(7, 0.005, max_points=81, seed=3))
+    assert not np.array_equal(capped, ball_grid(7, 0.005, max_points=81, seed=4))
+
+
+def test_a_capped_ball_still_flags_a_cliff_on_an_axis():
+    """A cliff 0.3 % along the sixth of seven axes lies inside the 0.5 % ball: the capped
+    probe's axis points find it."""
+    x0 = np.full(7, 0.5)
+
+    def cost(points):
+        rel = points[:, 5] / x0[5] - 1.0
+        return np.where(rel > 0.003, np.inf, 1.0 + np.sum((points - x0) ** 2, axis=1))
+
+    m = margin(cost, x0, max_ball_points=81, seed=0)
+    assert m.flagged and not np.isfinite(m.worst_in_ball)

@@ -72,7 +72,7 @@ _Margin = Annotated[
     bool,
     typer.Option(
         "--margin/--no-margin",
-        help="Probe each optimum's margin: 3^d + 24·d candidates × S more (slow for d >= 5).",
+        help="Probe each optimum's margin: up to 81 + 24·d candidates × S more (docs/benchmark.md).",
     ),
 ]
 _Out = Annotated[Path, typer.Option(help="Directory of the benchmark (resumable).")]

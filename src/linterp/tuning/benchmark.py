@@ -206,7 +206,9 @@ def margin_of(sset, spec, evaluator: dict, point, steps) -> dict:
             out[ok] = ev(points[ok])["cost"]
         return out
 
-    m = margin(cost, point, names=spec.draw_columns, steps=steps)
+    # a benchmark probes every controller: the ball is capped at 81 points (3^4, so every
+    # family of up to four gains gets the whole grid)
+    m = margin(cost, point, names=spec.draw_columns, steps=steps, max_ball_points=81, seed=0)
     # NaN: no cliff within the probed steps on either side of that axis
     dist = {k: float(min(v)) if np.isfinite(min(v)) else np.nan for k, v in m.distance.items()}
     return {"worst": m.worst_in_ball, "cliff": m.flagged, "distance": dist}

@@ -13,6 +13,12 @@ jumps by orders of magnitude. :func:`margin` probes a cost function around a poi
 
 The optimum is **flagged** when a cliff lies inside the ball: its worst cost there is
 a cliff by the same rule. docs/robust-tuning.md.
+
+The grid has 3^d points. With ``max_ball_points`` set and 3^d above it (a tracker of
+d = 7 gains would need 2187 candidates), the ball is probed at ``max_ball_points``
+points instead: the centre, the 2d points ±b on each axis, and the rest corners of the
+cube {−b, +b}^d drawn by ``numpy.random.default_rng(seed)``. The worst cost is then a
+lower bound of the ball's worst.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ import numpy as np
 
 from ..errors import LinterpError
 
-__all__ = ["Margin", "margin", "STEPS", "table1_cost", "valid_rows"]
+__all__ = ["Margin", "ball_grid", "margin", "STEPS", "table1_cost", "valid_rows"]
 
 STEPS = np.geomspace(1e-4, 0.2, 34)  # relative steps probed along each axis
 
@@ -52,10 +58,27 @@ def _is_cliff(c: np.ndarray, c0: float, factor: float) -> np.ndarray:
     return ~np.isfinite(c) | (c > factor * c0)
 
 
+def ball_grid(d: int, ball: float, max_points: int | None = None, seed: int = 0) -> np.ndarray:
+    """The relative steps probed in the ball (module docstring); the centre is a row of
+    zeros. Deterministic: the same (d, ball, max_points, seed) give the same rows."""
+    if max_points is None or 3**d <= max_points:
+        return np.array(list(itertools.product((-ball, 0.0, ball), repeat=d)))
+    if max_points < 1 + 2 * d:
+        raise LinterpError(
+            f"max_ball_points must be at least 1 + 2d = {1 + 2 * d}; got {max_points!r}",
+            param="max_ball_points",
+        )
+    axes = np.vstack([-ball * np.eye(d), ball * np.eye(d)])
+    corners = np.random.default_rng(seed).choice([-ball, ball], size=(max_points - 1 - 2 * d, d))
+    return np.vstack([np.zeros((1, d)), axes, corners])
+
+
 def margin(cost: Callable, point, *, ball: float = 0.005, cliff_factor: float = 10.0,
-           steps=STEPS, names=None) -> Margin:  # fmt: skip
+           steps=STEPS, names=None, max_ball_points: int | None = None,
+           seed: int = 0) -> Margin:  # fmt: skip
     """The margin (module docstring) of ``point`` (d,) under ``cost``: a function of an
-    (m, d) array of points giving their (m,) costs (+inf: diverged or never reached)."""
+    (m, d) array of points giving their (m,) costs (+inf: diverged or never reached).
+    ``max_ball_points`` and ``seed`` bound the ball's probe for large d."""
     x0 = np.asarray(point, dtype=float).reshape(-1)
     d = x0.size
     if not (0 < ball < 1 and cliff_factor > 1):
@@ -64,7 +87,7 @@ def margin(cost: Callable, point, *, ball: float = 0.005, cliff_factor: float = 
             param="ball",
         )
     names = list(names or [f"x{j}" for j in range(d)])
-    grid = np.array(list(itertools.product((-ball, 0.0, ball), repeat=d)))
+    grid = ball_grid(d, ball, max_ball_points, seed)
     steps = np.asarray(steps, dtype=float)
     axis_pts = []
     for j in range(d):
