@@ -110,6 +110,29 @@ def test_independent_of_jobs_and_chunking(run, tmp_path):
     pd.testing.assert_frame_equal(ta, tb)
 
 
+def test_a_dask_cluster_gives_the_same_bytes(run, tmp_path):
+    """The tuning runs on a Dask LocalCluster (two worker processes on 127.0.0.1) through
+    the command line: the same matrix bytes as the sequential run."""
+    pytest.importorskip("distributed", reason="the Dask backend needs the 'dask' extra")
+    from linterp.tuning import backends
+
+    out = tmp_path / "dask"
+    with backends.start_local_cluster(n_workers=2) as cluster:
+        argv = [*ARGV, "--test-set", run["tests"], "--out", str(out), "--backend", "dask",
+                "--scheduler", cluster.scheduler_address, "--chunk-size", "2"]  # fmt: skip
+        res = runner.invoke(app, argv)
+    assert res.exit_code == 0, res.output
+    assert (out / "matrix.parquet").read_bytes() == (run["out"] / "matrix.parquet").read_bytes()
+
+
+def test_dask_without_a_scheduler_is_one_line(tmp_path):
+    res = runner.invoke(app, [*ARGV, "--test-set", "approach", "--out", str(tmp_path / "o"),
+                              "--backend", "dask"])  # fmt: skip
+    err = res.stderr.strip()
+    assert res.exit_code == 2 and len(err.splitlines()) == 1 and "scheduler" in err, err
+    assert not (tmp_path / "o").exists()
+
+
 def _argv(run, out: Path) -> list[str]:
     return [*ARGV, "--test-set", run["tests"], "--out", str(out), "--jobs", "1",
             "--backend", "sequential"]  # fmt: skip

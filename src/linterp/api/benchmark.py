@@ -49,6 +49,7 @@ def benchmark(
     jobs: int = 2,
     chunk_size: int | None = None,
     backend: str = "loky",
+    scheduler: str | None = None,
     out: str | Path = "results/benchmark",
     overwrite: bool = False,
     progress=None,
@@ -61,7 +62,9 @@ def benchmark(
     (and on the MuJoCo plant with ``physics="mujoco"``); writes ``matrix.parquet``,
     ``tuning.parquet`` and ``benchmark.json`` in ``out`` and calls
     ``leaderboard(matrix, tuning, out, meta)`` (:func:`linterp.report.leaderboard.
-    write_leaderboard`, which sits above this layer) on them. Returns the run's facts."""
+    write_leaderboard`, which sits above this layer) on them. ``backend`` ``dask`` tunes on
+    the cluster at ``scheduler`` (the results do not depend on the backend, so a run may
+    resume on another one). Returns the run's facts."""
     from .._files import ensure_writable_dir, locked_dir
 
     t0 = time.perf_counter()
@@ -141,7 +144,8 @@ def _plan(args: dict) -> dict:
             options = _set_checks(train, args, e.antiwindup)
             specs[e.id] = _robust_specs(cfg, [e.p], train, args["n_scenarios"], n=args["budget"],
                                         seed=args["seed"], v_law=None, jobs=args["jobs"],
-                                        backend=args["backend"], controller=e.family,
+                                        backend=args["backend"], scheduler=args["scheduler"],
+                                        controller=e.family,
                                         chunk_size=args["chunk_size"],
                                         reach_distance=args["reach_distance"], options=options)[0]  # fmt: skip
     plants = ["analytic", "mujoco"] if mujoco else ["analytic"]
@@ -182,7 +186,7 @@ def _set_checks(train, args: dict, antiwindup) -> dict:
     from .robust import _checked_set
 
     return _checked_set(train.source, args["objective"], args["cost"], antiwindup,
-                        args["n_scenarios"], args["backend"])[2]  # fmt: skip
+                        args["n_scenarios"], args["backend"], args["scheduler"])[2]  # fmt: skip
 
 
 def _sets(train_set: str, test_sets, cfg):
@@ -344,7 +348,8 @@ def _tune_step(plan: dict, e, step_dir: Path, progress) -> dict:
                       reach_distance=a["reach_distance"], antiwindup=e.antiwindup,
                       method=a["method"], seed=a["seed"], config=plan["cfg"], out=step_dir,
                       controller=e.family, jobs=a["jobs"], chunk_size=a["chunk_size"],
-                      backend=a["backend"], overwrite=True, progress=progress)[0]  # fmt: skip
+                      backend=a["backend"], scheduler=a["scheduler"], overwrite=True,
+                      progress=progress)[0]  # fmt: skip
     wall = time.perf_counter() - t0
     margin = _margin(plan, e, run) if a["margin"] else None
     return {

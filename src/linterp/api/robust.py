@@ -36,6 +36,7 @@ def robust_tune(
     jobs: int = 2,
     chunk_size: int | None = None,
     backend: str = "loky",
+    scheduler: str | None = None,
     overwrite: bool = False,
     progress=None,
     on_result: Callable | None = None,
@@ -47,15 +48,18 @@ def robust_tune(
     per-scenario ``cost`` (reach, whole, iae, window: on ``window``, default the set's);
     the other options as for ``linterp robust``. Three tables per p in ``out``
     (:func:`~linterp.io.names.robust_stem`); one RobustRun per p is returned;
-    ``on_start(spec)`` hears each p's run before it starts."""
+    ``on_start(spec)`` hears each p's run before it starts; ``backend`` ``dask`` runs the
+    candidates' blocks on the cluster whose scheduler is ``scheduler`` (tcp://HOST:PORT),
+    with the same results as on the local backends."""
     from .._files import ensure_writable_dir, locked_dir, removed_if_left_empty
 
     ps = ps_of(p)
     _check_share(max_saturated_share)
     cfg = config_of(config, sets, root_box(roots))
     sset, obj, options = _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios,
-                                      backend)  # fmt: skip
-    specs = _robust_specs(cfg, ps, sset, n_scenarios, n=n, seed=seed, v_law=v_law, jobs=jobs, backend=backend,
+                                      backend, scheduler)  # fmt: skip
+    specs = _robust_specs(cfg, ps, sset, n_scenarios, n=n, seed=seed, v_law=v_law, jobs=jobs,
+                          backend=backend, scheduler=scheduler,
                           controller=pair_family(controller, complex_pair), chunk_size=chunk_size,
                           reach_distance=reach_distance, options=options)  # fmt: skip
     evaluator = dict(n_scenarios=n_scenarios, objective=objective, cost=cost,
@@ -129,14 +133,15 @@ def _stems(out_dir, sset, specs, antiwindup, method, pair, overwrite) -> list[Pa
     return stems
 
 
-def _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios, backend):
+def _checked_set(scenario_set, objective, cost, antiwindup, n_scenarios, backend,
+                 scheduler=None):  # fmt: skip
     """(scenario set, objective, anti-windup options), each checked before any work."""
     from ..scenario.sets import load_scenario_set
     from ..tuning.objectives import cost_column, parse_objective
     from ..tuning.robust import antiwindup_for_set
     from ..tuning.robust_tune import check_robust_run
 
-    check_robust_run(backend, n_scenarios)
+    check_robust_run(backend, n_scenarios, scheduler)
     sset = load_scenario_set(scenario_set)
     obj = parse_objective(objective)
     cost_column(cost)
@@ -151,7 +156,8 @@ def _robust_specs(cfg, ps, sset, n_scenarios, *, reach_distance, options, **over
     from ..tuning.spec import resolve_run
 
     specs = [resolve_run(cfg, p, **over) for p in ps]
-    check_run(specs[0].jobs, specs[0].backend, over.get("chunk_size"), reach_distance)
+    check_run(specs[0].jobs, specs[0].backend, over.get("chunk_size"), reach_distance,
+              specs[0].scheduler)  # fmt: skip
     if options and specs[0].controller != "li":
         raise LinterpError(
             f"antiwindup applies to the li controller only; got `controller` {specs[0].controller}",

@@ -21,6 +21,7 @@ __all__ = [
     "ControllerOpt",
     "Family",
     "JobsOpt",
+    "EvalBackendOpt",
     "LocalBackend",
     "LocalBackendOpt",
     "Method",
@@ -33,6 +34,7 @@ __all__ = [
     "SeedOpt",
     "VLaw",
     "VLawOpt",
+    "SchedulerOpt",
     "shows",
     "value",
 ]
@@ -78,6 +80,17 @@ ControllerOpt = Annotated[
 LocalBackendOpt = Annotated[
     LocalBackend,
     typer.Option("--backend", help="Where the evaluations run: local processes, threads or here."),
+]
+EvalBackendOpt = Annotated[
+    Backend,
+    typer.Option(
+        "--backend",
+        help="Where the evaluations run: local processes, threads, here, or a Dask cluster "
+        "(with --scheduler; needs the 'dask' extra).",
+    ),
+]
+SchedulerOpt = Annotated[
+    str | None, typer.Option(help="Dask scheduler address tcp://HOST:PORT (with --backend dask).")
 ]
 RootsOpt = Annotated[
     Roots | None,

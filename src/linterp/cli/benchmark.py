@@ -16,13 +16,14 @@ import typer
 
 from ._app import DEFAULT_CONFIG, ConfigOpt
 from ._options import (
+    Backend,
     ChunkOpt,
+    EvalBackendOpt,
     JobsOpt,
-    LocalBackend,
-    LocalBackendOpt,
     Method,
     OverwriteOpt,
     QuietOpt,
+    SchedulerOpt,
     SeedOpt,
 )
 from .tune import bars, run_guard, wall_time_line
@@ -112,7 +113,8 @@ def benchmark(
     config: ConfigOpt = DEFAULT_CONFIG,
     jobs: JobsOpt = 2,
     chunk_size: ChunkOpt = None,
-    backend: LocalBackendOpt = LocalBackend.loky,
+    backend: EvalBackendOpt = Backend.loky,
+    scheduler: SchedulerOpt = None,
     out: _Out = Path("results/benchmark"),
     overwrite: OverwriteOpt = False,
     quiet: QuietOpt = False,
@@ -129,7 +131,7 @@ def benchmark(
                     reach_distance=reach_distance, threshold=threshold, confidence=confidence,
                     physics=physics.value, physics_options=_physics_options(physics_option),
                     margin=margin, config=config, jobs=jobs, chunk_size=chunk_size,
-                    backend=backend.value, out=out, overwrite=overwrite, progress=bars(quiet),
+                    backend=backend.value, scheduler=scheduler, out=out, overwrite=overwrite, progress=bars(quiet),
                     log=lambda s: typer.echo(s, err=True), leaderboard=write_leaderboard)  # fmt: skip
     typer.echo(_summary(facts))
 

@@ -20,17 +20,18 @@ import typer
 
 from ._app import DEFAULT_CONFIG, ConfigOpt, SetOpt
 from ._options import (
+    Backend,
     ChunkOpt,
     ControllerOpt,
+    EvalBackendOpt,
     JobsOpt,
-    LocalBackend,
-    LocalBackendOpt,
     Method,
     OverwriteOpt,
     PairOpt,
     POpt,
     QuietOpt,
     RootsOpt,
+    SchedulerOpt,
     SeedOpt,
     VLawOpt,
     value,
@@ -161,7 +162,8 @@ def robust(
     out: _Out = Path("results/robust"),
     v_law: VLawOpt = None,
     chunk_size: ChunkOpt = None,
-    backend: LocalBackendOpt = LocalBackend.loky,
+    backend: EvalBackendOpt = Backend.loky,
+    scheduler: SchedulerOpt = None,
     controller: ControllerOpt = None,
     sets: SetOpt = None,
     quiet: QuietOpt = False,
@@ -178,7 +180,7 @@ def robust(
                     method=method.value, roots=value(roots), complex_pair=complex_pair,
                     seed=seed, config=config, sets=sets or (), out=out, v_law=value(v_law),
                     controller=value(controller), jobs=jobs, chunk_size=chunk_size,
-                    backend=backend.value, overwrite=overwrite, progress=bars(quiet),
+                    backend=backend.value, scheduler=scheduler, overwrite=overwrite, progress=bars(quiet),
                     on_result=lambda r: typer.echo(robust_summary(r)),
                     on_start=lambda spec: echo_early(robust_header(
                         spec, scenario_set, n_scenarios, cost, objective, antiwindup)))  # fmt: skip

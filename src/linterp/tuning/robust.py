@@ -483,7 +483,9 @@ def check_run(jobs, backend, chunk_size, reach_distance, scheduler: str | None =
         raise LinterpError(f"jobs must be an integer >= 1; got {jobs!r}", param="jobs")
     if backend not in ("loky", "threads", "sequential") and not (backend == "dask" and scheduler):
         raise LinterpError(
-            f"backend must be loky, threads or sequential for robust tuning; got {backend!r}",
+            "backend must be loky, threads, sequential, or dask with a scheduler "
+            f"tcp://HOST:PORT for robust tuning; got {backend!r}"
+            + (" without a scheduler" if backend == "dask" else ""),
             param="backend",
         )
     check_backend(backend, int(jobs), scheduler)

@@ -22,7 +22,6 @@ import numpy as np
 
 from .._files import staged_dir
 from .._version import __version__
-from ..errors import LinterpError
 from ..io.names import robust_table
 from ..io.results import write_frame, write_history
 from .objectives import Objective, cost_column, robust_objective
@@ -64,16 +63,15 @@ def _running_children_peak_mb() -> float:
     return peak
 
 
-def check_robust_run(backend: str, n_scenarios: int) -> None:
-    """Robust tuning runs locally (no Dask) and has no checkpoints to resume."""
+def check_robust_run(backend: str, n_scenarios: int, scheduler: str | None = None) -> None:
+    """The scenarios per candidate; ``dask`` needs a ``scheduler`` (a robust run has no
+    checkpoints: a stopped run starts again)."""
     from .plan import check_count
+    from .robust import check_run
 
     check_count("n_scenarios", n_scenarios)
     if backend == "dask":
-        raise LinterpError(
-            "scenario_set runs on loky, threads or sequential, without `resume`",
-            param="scenario_set",
-        )
+        check_run(1, backend, None, 1.0, scheduler)
 
 
 @dataclass
