@@ -224,18 +224,39 @@ figures: $(FIGURE_TARGETS)
 figures-list:
 	@$(foreach t,$(FIGURE_TARGETS),echo '$(t): $(FIGURES_$(t))';)
 
-# The benchmark (docs/benchmark.md): every controller tuned on the robust set with CMA-ES
-# (budget 24, 8 scenarios, seed 0), validated on 32 fresh scenarios of each question
-# set. It runs in build/benchmark, resumable (run it again after a kill), and copies the
-# curated files (no steps/) to results/benchmark/. About 17 minutes on 2 loaded cores,
-# 95 % of it LTV-MPC.
+# The benchmark (docs/benchmark.md), each run in build/benchmark/..., resumable (run it
+# again after a kill), its curated files (no steps/) copied to results/benchmark/...:
+#   benchmark       the 12 controllers but LTV-MPC tuned on the robust set with CMA-ES
+#                   (budget 400 on 32 scenarios, with margins), validated on 500 fresh
+#                   scenarios of each question set, tuning seeds 0, 1, 2 (~6 min each)
+#   benchmark-all   all 13 controllers, LTV-MPC included, at the budget LTV-MPC affords
+#                   (24 on 8 scenarios, 32 validation scenarios), seeds 0, 1, 2 (~5 min each)
 BENCHMARK_OUT  ?= $(RESULTS)/benchmark
 BENCHMARK_WORK ?= build/benchmark
-.PHONY: benchmark
+BENCHMARK_SETS  = --train-set robust --test-set approach,mismatch,limits,noise-delay --method cmaes
+BENCHMARK_FAST  = li-p0,li-p1,li-p2,li-p1-conditional,li-p2-conditional,vfo,kanayama,ramsete,ltvlqr,stanley,pursuit,rpp
+BENCHMARK_BOARD = matrix.parquet tuning.parquet benchmark.json leaderboard.parquet pairwise.parquet \
+                  leaderboard.md leaderboard.html ecdf.png failure.png pareto.png heatmap.png winloss.png
+BENCHMARK_SEED  = tuning.parquet benchmark.json leaderboard.parquet leaderboard.md
+.PHONY: benchmark benchmark-all
 benchmark:
-	$(LINTERP) benchmark --train-set robust --test-set approach,mismatch,limits,noise-delay \
-	  --method cmaes --budget 24 --n-scenarios 8 --n-validation 32 --seed 0 --jobs $(JOBS) \
-	  --out $(BENCHMARK_WORK) --quiet
-	mkdir -p $(BENCHMARK_OUT)
-	for f in matrix.parquet tuning.parquet benchmark.json leaderboard.parquet leaderboard.md; do \
-	  cp $(BENCHMARK_WORK)/$$f $(BENCHMARK_OUT)/$$f; done
+	for s in 0 1 2; do $(LINTERP) benchmark $(BENCHMARK_SETS) --controllers $(BENCHMARK_FAST) \
+	  --budget 400 --n-scenarios 32 --n-validation 500 --seed $$s --margin --jobs $(JOBS) \
+	  --out $(BENCHMARK_WORK)/seed$$s --quiet || exit 1; done
+	mkdir -p $(BENCHMARK_OUT)/seeds/seed1 $(BENCHMARK_OUT)/seeds/seed2
+	for f in $(BENCHMARK_BOARD); do cp $(BENCHMARK_WORK)/seed0/$$f $(BENCHMARK_OUT)/$$f; done
+	for s in 1 2; do for f in $(BENCHMARK_SEED); do \
+	  cp $(BENCHMARK_WORK)/seed$$s/$$f $(BENCHMARK_OUT)/seeds/seed$$s/$$f; done; done
+	$(PYTHON) scripts/benchmark_seeds.py --out $(BENCHMARK_OUT)/seeds/ranking.md \
+	  $(BENCHMARK_WORK)/seed0 $(BENCHMARK_WORK)/seed1 $(BENCHMARK_WORK)/seed2
+benchmark-all:
+	for s in 0 1 2; do $(LINTERP) benchmark $(BENCHMARK_SETS) --budget 24 --n-scenarios 8 \
+	  --n-validation 32 --seed $$s --jobs $(JOBS) --out $(BENCHMARK_WORK)/all-seed$$s --quiet \
+	  || exit 1; done
+	mkdir -p $(BENCHMARK_OUT)/all-controllers/seeds/seed1 $(BENCHMARK_OUT)/all-controllers/seeds/seed2
+	for f in $(BENCHMARK_BOARD); do \
+	  cp $(BENCHMARK_WORK)/all-seed0/$$f $(BENCHMARK_OUT)/all-controllers/$$f; done
+	for s in 1 2; do for f in $(BENCHMARK_SEED); do \
+	  cp $(BENCHMARK_WORK)/all-seed$$s/$$f $(BENCHMARK_OUT)/all-controllers/seeds/seed$$s/$$f; done; done
+	$(PYTHON) scripts/benchmark_seeds.py --out $(BENCHMARK_OUT)/all-controllers/seeds/ranking.md \
+	  $(BENCHMARK_WORK)/all-seed0 $(BENCHMARK_WORK)/all-seed1 $(BENCHMARK_WORK)/all-seed2

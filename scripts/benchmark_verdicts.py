@@ -1,10 +1,10 @@
-"""The verdicts docs/benchmark.md states, from a benchmark's matrix.parquet.
+"""The verdicts docs/benchmark.md states, from a finished benchmark's leaderboard.
 
-Per test set (and plant), overall and per scenario family: the controller with the
-lowest median cost and the one with the fewest failures (diverged or never reached);
-and a paired check of the two lowest medians overall: the Wilcoxon signed-rank test
-(scipy) on the per-scenario costs of the scenarios both finished (a quick check; the
-leaderboard module gives the full statistics):
+Reads ``leaderboard.parquet`` and ``pairwise.parquet`` (written by
+:func:`linterp.report.leaderboard.write_leaderboard`) and writes, per test set and plant,
+overall and per scenario family: the controller ranked first by median cost, the
+runner-up, the Holm-corrected Wilcoxon verdict between the two (from the leaderboard's
+own pairwise table: the same statistics as the page), and the fewest failures:
 
     python scripts/benchmark_verdicts.py results/benchmark --out results/benchmark/verdicts.md
 """
@@ -18,53 +18,52 @@ import numpy as np
 import pandas as pd
 
 
-def _median(c) -> float:
-    return float(np.quantile(np.asarray(c, dtype=float), 0.5, method="higher"))
+def _fmt(x: float) -> str:
+    return "∞" if not np.isfinite(x) else f"{x:.3g}"
 
 
-def _winners(g: pd.DataFrame) -> tuple[str, str]:
-    med = g.groupby("label")["cost"].apply(_median).sort_values(kind="stable")
-    fail = g.assign(f=g["status"] != "ok").groupby("label")["f"].agg(["sum", "size"])
-    fail = fail.sort_values(["sum"], kind="stable")
-    best = med[med == med.iloc[0]].index.tolist()
-    fewest = fail[fail["sum"] == fail["sum"].iloc[0]].index.tolist()
-    n = int(fail["size"].iloc[0])
-    return (
-        f"{', '.join(best)} ({med.iloc[0]:.3g})",
-        f"{', '.join(fewest)} ({int(fail['sum'].iloc[0])}/{n})",
-    )
+def _pair(pw: pd.DataFrame, a: str, b: str) -> str:
+    """The Holm-corrected verdict of a against b, in words."""
+    row = pw[((pw["a"] == a) & (pw["b"] == b)) | ((pw["a"] == b) & (pw["b"] == a))]
+    if row.empty:
+        return "not tested (too few scenarios)"
+    r = row.iloc[0]
+    if not np.isfinite(r["p_holm"]):
+        return "not tested"
+    if r["verdict"] in (a, b):
+        return f"{'first' if r['verdict'] == a else 'second'} better, Holm p = {r['p_holm']:.2g}"
+    return f"cannot be told apart, Holm p = {r['p_holm']:.2g}"
 
 
-def _paired(g: pd.DataFrame) -> str:
-    """Wilcoxon signed-rank of the two lowest medians on the scenarios both finished."""
-    from scipy.stats import wilcoxon
+def _line(g: pd.DataFrame, pw: pd.DataFrame) -> list[str]:
+    g = g.sort_values(["rank", "label"], kind="stable")
+    first, second = g.iloc[0], g.iloc[1] if len(g) > 1 else None
+    fewest = g[g["failures"] == g["failures"].min()]["label"].tolist()
+    n = int(first["n"])
+    cells = [f"{first['label']} ({_fmt(first['median'])})"]
+    if second is None:
+        cells += ["—", "—"]
+    else:
+        cells += [f"{second['label']} ({_fmt(second['median'])})",
+                  _pair(pw, first["controller"], second["controller"])]  # fmt: skip
+    shown = ", ".join(fewest[:4]) + (f" and {len(fewest) - 4} more" if len(fewest) > 4 else "")
+    cells.append(f"{shown} ({int(g['failures'].min())}/{n})")
+    return cells
 
-    med = g.groupby("label")["cost"].apply(_median).sort_values(kind="stable")
-    if len(med) < 2 or not np.isfinite(med.iloc[1]):
-        return "n/a"
-    a, b = med.index[0], med.index[1]
-    x = g[g["label"] == a].sort_values("scenario")["cost"].to_numpy()
-    y = g[g["label"] == b].sort_values("scenario")["cost"].to_numpy()
-    ok = np.isfinite(x) & np.isfinite(y)
-    if ok.sum() < 6 or np.all(x[ok] == y[ok]):
-        return f"{a} vs {b}: too few paired finite scenarios ({int(ok.sum())})"
-    p = wilcoxon(x[ok], y[ok]).pvalue
-    return f"{a} vs {b}: p = {p:.2g} on {int(ok.sum())} paired scenarios"
 
-
-def verdicts(matrix: pd.DataFrame) -> str:
-    lines = ["# Benchmark verdicts", "",
-             "| test set | plant | scenarios | lowest median | fewest failures | paired check of the two lowest medians (Wilcoxon) |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
-    fam_lines = ["", "## Per scenario family", "",
-                 "| test set | family | lowest median | fewest failures |", "|---|---|---|---|"]  # fmt: skip
-    for (t, pl), g in matrix.groupby(["test_set", "plant"], sort=True):
-        med, fail = _winners(g)
-        lines.append(f"| {t} | {pl} | all | {med} | {fail} | {_paired(g)} |")
-        for f, h in g.groupby("family", sort=True):
-            med, fail = _winners(h)
-            fam_lines.append(f"| {t} ({pl}) | {f} | {med} | {fail} |")
-    return "\n".join(lines + fam_lines) + "\n"
+def verdicts(board: pd.DataFrame, pairs: pd.DataFrame) -> str:
+    head = "| first by median | second | first against second | fewest failures |"
+    lines = ["# Benchmark verdicts", "", f"| test set | plant {head}", "|---|---|---|---|---|---|"]
+    fam = ["", "## Per scenario family", "", f"| test set | family {head}",
+           "|---|---|---|---|---|---|"]  # fmt: skip
+    for (t, pl, f), g in board.groupby(["test_set", "plant", "family"], sort=True):
+        pw = pairs[(pairs["test_set"] == t) & (pairs["plant"] == pl) & (pairs["family"] == f)]
+        cells = _line(g, pw)
+        if f == "all":
+            lines.append(f"| {t} | {pl} | " + " | ".join(cells) + " |")
+        else:
+            fam.append(f"| {t} ({pl}) | {f} | " + " | ".join(cells) + " |")
+    return "\n".join(lines + fam) + "\n"
 
 
 def main() -> None:
@@ -72,7 +71,8 @@ def main() -> None:
     ap.add_argument("dir", type=Path)
     ap.add_argument("--out", type=Path, required=True)
     a = ap.parse_args()
-    text = verdicts(pd.read_parquet(a.dir / "matrix.parquet"))
+    text = verdicts(pd.read_parquet(a.dir / "leaderboard.parquet"),
+                    pd.read_parquet(a.dir / "pairwise.parquet"))  # fmt: skip
     a.out.write_text(text)
     print(text)
 

@@ -133,6 +133,27 @@ def test_dask_without_a_scheduler_is_one_line(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_the_window_cost_is_each_test_sets_own_window(tmp_path):
+    """With --cost window, the tuning counts the training set's window and each test set
+    is judged on its own (approach: from reach; mismatch: late 20-40 s)."""
+    from linterp.scenario.sets import load_scenario_set
+
+    out = tmp_path / "w"
+    small = {**SMALL, "controllers": "li-p1"}
+    facts = benchmark(train_set="robust", test_sets="approach,mismatch", out=out, jobs=1,
+                      backend="sequential", cost="window", **small)  # fmt: skip
+    for name in ("approach", "mismatch"):
+        want = load_scenario_set(name).window
+        assert facts["test_windows"][name] == want
+        step = out / "steps" / "validate" / f"validate_validate-li-p1-{name}-analytic.json"
+        assert json.loads(step.read_text())["window"] == want
+    m = pd.read_parquet(out / "matrix.parquet")
+    ok = m["status"] == "ok"
+    np.testing.assert_array_equal(m.loc[ok, "cost"], m.loc[ok, "cost_window"])
+    late = m[(m["test_set"] == "mismatch") & ok]
+    assert (late["cost_window"] != late["cost_reach"]).any()  # a late window, not the reach one
+
+
 def _argv(run, out: Path) -> list[str]:
     return [*ARGV, "--test-set", run["tests"], "--out", str(out), "--jobs", "1",
             "--backend", "sequential"]  # fmt: skip

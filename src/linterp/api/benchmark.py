@@ -396,12 +396,14 @@ def _validate_step(plan: dict, sset, plant: str, tuned: dict, name: str, steps: 
     t0 = time.perf_counter()
     cand, _ = read_frame(steps / tuned["candidates"])
     sim = int(cand["sim"].iloc[pick_row(cand)])
+    # the window cost is each test set's own window: each set asks its own question
     validate(gains=steps / tuned["candidates"], scenario_set=sset.source, sim=sim,
              n_scenarios=a["n_validation"], seed=a["validation_seed"], cost=a["cost"],
              reach_distance=a["reach_distance"], threshold=a["threshold"],
              confidence=a["confidence"], label=name, out=steps / "validate",
              plant="mujoco" if plant == "mujoco" else "pioneer",
-             plant_options=plan["plant_options"] if plant == "mujoco" else None)  # fmt: skip
+             plant_options=plan["plant_options"] if plant == "mujoco" else None,
+             window=sset.window)  # fmt: skip
     return {"table": f"validate/validate_{name}.parquet",
             "wall_s": round(time.perf_counter() - t0, 3)}  # fmt: skip
 
@@ -459,6 +461,7 @@ def _facts(plan: dict, done: dict, wall: float, memory: dict) -> dict:
         "train_set": spec["train_set"]["name"],
         "test_sets": [s["name"] for s in spec["test_sets"]],
         "window": plan["window"].label,
+        "test_windows": {s.name: s.window for s in plan["tests"]},
         "physics": "mujoco" if "mujoco" in plan["plants"] else "none",
         "versions": library_versions("mujoco" if "mujoco" in plan["plants"] else None, scipy=True),
         "wall_time_s": round(wall, 2),

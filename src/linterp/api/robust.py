@@ -184,6 +184,7 @@ def validate(
     out: str | Path = "results/robust",
     plant: str = "pioneer",
     plant_options: dict | None = None,
+    window: str | None = None,
 ) -> tuple[dict, Path]:
     """Held-out validation of one row of a tuning table (``sim``, default the best) on
     ``n_scenarios`` fresh scenarios of the set's validation stream (never used in
@@ -191,7 +192,9 @@ def validate(
     P(cost > threshold). Writes ``validate_{label}.parquet`` and ``.json`` in ``out``;
     returns the summary and the JSON's path. ``plant = "mujoco"`` validates on the MuJoCo
     P3-AT (``plant_options``: its parameters, e.g. ``timestep``, ``nthread``) with the
-    set's plant spread mapped onto it (:mod:`linterp.tuning.mujoco_eval`)."""
+    set's plant spread mapped onto it (:mod:`linterp.tuning.mujoco_eval`). ``window``
+    (reach, whole, late:t1:t2) is the window of the ``window`` cost: default the one the
+    gains were tuned on, else the set's."""
     from ..io.results import write_validation
     from ..tuning.validation import validate_gains
 
@@ -199,7 +202,7 @@ def validate(
     mujoco = _mujoco_options(plant, plant_options)
     summary, table = validate_gains(gains, sim, scenario_set, n_scenarios, seed, cost,
                                     reach_distance, threshold, confidence, label, out,
-                                    mujoco=mujoco)  # fmt: skip
+                                    mujoco=mujoco, window=window)  # fmt: skip
     return summary, write_validation(summary, table, out)
 
 

@@ -103,7 +103,13 @@ def benchmark(
     seed: SeedOpt = None,
     validation_seed: _VSeed = 0,
     objective: Annotated[str, typer.Option(help="mean, max, quantile:q or cvar:a.")] = "cvar:0.9",
-    cost: Annotated[str, typer.Option(help="Per-scenario cost: reach, whole or iae.")] = "reach",
+    cost: Annotated[
+        str,
+        typer.Option(
+            help="Per-scenario cost: reach, whole, iae, or window (the training set's window "
+            "in tuning, each test set's own window in validation)."
+        ),
+    ] = "reach",
     reach_distance: Annotated[float, typer.Option(help="Reach distance, m.")] = 0.05,
     threshold: Annotated[float, typer.Option(help="Cost threshold of the bound.")] = 0.5,
     confidence: Annotated[float, typer.Option(help="Confidence of the bound.")] = 0.95,

@@ -69,9 +69,11 @@ def _beside(summary: dict, costs, table, sset, window) -> None:
 
 
 def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reach_distance,
-                   threshold, confidence, label=None, out=None, mujoco=None):  # fmt: skip
+                   threshold, confidence, label=None, out=None, mujoco=None,
+                   window: str | None = None):  # fmt: skip
     """(summary dict, per-scenario DataFrame) of one gain vector on fresh scenarios;
-    ``mujoco``: the MuJoCo plant's options, to validate on it (:mod:`.mujoco_eval`).
+    ``mujoco``: the MuJoCo plant's options, to validate on it (:mod:`.mujoco_eval`);
+    ``window``: the named window of ``cost_window`` (default the tuning's, else the set's).
 
     With ``out``, that directory is created and proved writable after the inputs are
     read and checked and before any simulation (bad input creates nothing).
@@ -99,7 +101,7 @@ def validate_gains(gains: Path, sim, scenario_set, n_scenarios, seed, cost, reac
     check_scenario_memory(sset, 1, n_scenarios)
     if out is not None:  # proved writable without creating it: the write creates it
         _check_out(Path(out))
-    window = parse_window(meta.get("window") or sset.window)
+    window = parse_window(window or meta.get("window") or sset.window)
     res = evaluate(
         sset, fam, p, draws, cfg, n_scenarios=n_scenarios, seed=seed,
         stream=VALIDATION_STREAM, reach_distance=reach_distance, jobs=1,
