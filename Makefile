@@ -228,12 +228,14 @@ figures-list:
 # again after a kill), its curated files (no steps/) copied to results/benchmark/...:
 #   benchmark       the 12 controllers but LTV-MPC tuned on the robust set with CMA-ES
 #                   (budget 400 on 32 scenarios, with margins), validated on 500 fresh
-#                   scenarios of each question set, tuning seeds 0, 1, 2 (~6 min each)
+#                   scenarios of each question set, each on its own window (--cost
+#                   window), tuning seeds 0, 1, 2 (~5 min each)
 #   benchmark-all   all 13 controllers, LTV-MPC included, at the budget LTV-MPC affords
 #                   (24 on 8 scenarios, 32 validation scenarios), seeds 0, 1, 2 (~5 min each)
 BENCHMARK_OUT  ?= $(RESULTS)/benchmark
 BENCHMARK_WORK ?= build/benchmark
-BENCHMARK_SETS  = --train-set robust --test-set approach,mismatch,limits,noise-delay --method cmaes
+BENCHMARK_SETS  = --train-set robust --test-set approach,mismatch,limits,noise-delay --method cmaes \
+                  --cost window
 BENCHMARK_FAST  = li-p0,li-p1,li-p2,li-p1-conditional,li-p2-conditional,vfo,kanayama,ramsete,ltvlqr,stanley,pursuit,rpp
 BENCHMARK_BOARD = matrix.parquet tuning.parquet benchmark.json leaderboard.parquet pairwise.parquet \
                   leaderboard.md leaderboard.html ecdf.png failure.png pareto.png heatmap.png winloss.png
