@@ -56,7 +56,7 @@ def spearman(a, b) -> float:
 
 
 def models(fast: list[str], nthread: int) -> dict:
-    out = {"stepping loop (before)": dict(stepping="loop"), "reference, rollout": {}}
+    out = {"stepping loop": dict(stepping="loop"), "reference, rollout": {}}
     for f in fast:
         ts, cone = f.split(":")
         out[f"{float(ts) * 1e3:g} ms, {cone}"] = dict(timestep=float(ts), cone=cone)

@@ -41,14 +41,12 @@ def _reference_step(plant: MujocoBatch, m, col, V, W):
     vt = min(max(V, -plant.v_max), plant.v_max)
     wt = min(max(W, -plant.w_max), plant.w_max)
     dv, dw = plant.accel * h, plant.rot_accel * h
-    qvel = []
     for _ in range(int(round(Ts / h))):
         vs = vt if abs(vt - vs) <= dv else vs + math.copysign(dv, vt - vs)
         ws = wt if abs(wt - ws) <= dw else ws + math.copysign(dw, wt - ws)
         half = 0.5 * plant.effective_track * ws
         wl, wr = (vs - half) / 0.111, (vs + half) / 0.111
         d.ctrl[:] = (wl, wl, wr, wr, wl, wl, wr, wr)
-        qvel.append(d.qvel.copy())
         mujoco.mj_step(m, d)
     w, x, y, z = d.qpos[3:7]
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -56,8 +54,8 @@ def _reference_step(plant: MujocoBatch, m, col, V, W):
     v = d.qvel[0] * math.cos(th) + d.qvel[1] * math.sin(th)
     full = np.empty(NFULL)
     mujoco.mj_getState(m, d, full, FULL)
-    warm = (d.qvel - qvel[-1]) / h
-    return np.concatenate([[d.qpos[0], d.qpos[1], th, v, d.qvel[5], vs, ws], full, warm])
+    return np.concatenate([[d.qpos[0], d.qpos[1], th, v, d.qvel[5], vs, ws], full,
+                           d.qacc_warmstart])  # fmt: skip
 
 
 def test_rollout_equals_plain_mj_step_calls_bit_for_bit():
@@ -140,15 +138,21 @@ def test_a_bad_member_becomes_nan_and_leaves_the_others_alone(tmp_path, monkeypa
     np.testing.assert_array_equal(got[:, 0], plant.step(state[:, [0]], [0.2], [0.1], 0, Ts)[:, 0])
 
 
-def test_closed_loop_differs_from_the_stepping_loop_only_as_much_as_the_warm_start_moves_it():
-    """The batched path's one difference from the stepping loop is the solver warm start
-    (rollout does not return MuJoCo's): bound the closed-loop difference by what the
-    stepping loop itself does when only its warm start is changed (zeroed every sample)."""
+@pytest.mark.parametrize("nthread", [1, 2])
+def test_closed_loop_equals_the_stepping_loop_bit_for_bit(nthread):
+    """Over 20 s of the Table 1 sinusoid (two gain sets) the batched path, which carries
+    MuJoCo's solver warm start from each member's own rollout call, equals the stepping
+    loop exactly: trajectories, MuJoCo states, warm starts and costs. The warm start is
+    not idle: zeroing it every sample moves the stepping loop's own trajectory."""
     ref = sinusoid(Ts, duration=20.0)
     ctrl = LinearInterpolation.from_roots(np.array([[0.9, 0.9], [0.95, 0.93]]), Ts)
     pose, kw = (0.0, 0.0, np.pi / 4), dict(speeds0=(np.hypot(0.2, 0.2), 0.0))
     loop = simulate(ctrl, MujocoPioneer(stepping="loop"), ref, pose, **kw)
-    batch = simulate(ctrl, MujocoPioneer(), ref, pose, **kw)
+    batch = simulate(ctrl, MujocoPioneer(nthread=nthread), ref, pose, **kw)
+    np.testing.assert_array_equal(batch.states[:, :7], loop.states[:, :7])
+    # the loop's rows 7.. are (qpos, qvel, act, warm start); the batch's add the time first
+    np.testing.assert_array_equal(batch.states[:, 8:], loop.states[:, 7:])
+    np.testing.assert_array_equal(batch.cost, loop.cost)
 
     class ZeroWarm(MujocoPioneer):
         def step(self, state, V, W, n, Ts):
@@ -160,7 +164,7 @@ def test_closed_loop_differs_from_the_stepping_loop_only_as_much_as_the_warm_sta
     diff = np.abs(batch.states[:, :2] - loop.states[:, :2]).max()
     own = np.abs(zero.states[:, :2] - loop.states[:, :2]).max()
     assert own > 0 and diff <= 3.0 * own
-    assert diff < 0.01  # and both are far below the tracking error scale of a step (3 cm)
+    assert diff < 0.01
 
 
 def test_the_vectorised_ramp_is_the_loops_repeated_steps_bit_for_bit():

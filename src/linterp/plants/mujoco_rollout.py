@@ -8,8 +8,9 @@
   clamp to (v_max, w_max), ramp the setpoints by accel·h and rot_accel·h per MuJoCo step,
   skid-steer mapping ω_L,R = (V_sp ∓ W_sp·b/2)/r to the 8 servo controls;
 * tiles those controls over the Ts/h substeps, (batch, Ts/h, 8);
-* advances every member with one call of a persistent ``mujoco.rollout.Rollout``
-  (``skip_checks=True``, preallocated state arrays, an explicit ``nstep``);
+* advances every member with a persistent ``mujoco.rollout.Rollout`` per thread, one
+  call per member (``skip_checks=True``, preallocated state arrays, an explicit
+  ``nstep``), which carries MuJoCo's solver warm start exactly;
 * reads the next state from the last substep.
 
 Per-member plant variants (friction, chassis mass, wheel radius, geometric track) each
@@ -18,12 +19,13 @@ takes a list of models of the same sizes, one per member.
 
 The state array stays authoritative, as for the stepping loop: rows 0..6 as in
 :mod:`linterp.plants.mujoco`, then MuJoCo's ``mjSTATE_FULLPHYSICS`` (time, qpos, qvel,
-act) and ``nv`` rows of the solver warm start. rollout does not return the warm start
-at the end of a call, so the next call starts from an estimate: the change of qvel over
-the last substep divided by h, the acceleration the integrator applied. That is the one
-difference from the stepping loop, which carries MuJoCo's own ``qacc_warmstart``; the
-constraint solver then iterates to its tolerance from a slightly different point
-(docs/mujoco.md measures what that does to the trajectories and costs).
+act) and ``nv`` rows of the solver warm start, MuJoCo's ``qacc_warmstart``. rollout
+takes the warm start as an input (``initial_warmstart``) but returns only the
+``mjSTATE_FULLPHYSICS`` state, and after a call each ``MjData`` holds only the last
+member it stepped. So every member is one rollout call of its own, and its warm start is
+read from that call's ``MjData``: the members are split over ``nthread`` threads (each
+with its own ``Rollout`` and ``MjData``; rollout releases the GIL), and the batch equals
+the stepping loop bit for bit over a closed loop (docs/mujoco.md).
 
 Divergence: rollout stops a member's run at its first MuJoCo warning (a bad
 acceleration resets the data) and repeats the last state; a member whose MuJoCo time
@@ -35,6 +37,7 @@ from __future__ import annotations
 
 import math
 import os
+from concurrent.futures import ThreadPoolExecutor
 from importlib import resources
 
 import mujoco
@@ -189,7 +192,7 @@ class MujocoBatch:
     def _reset_cache(self):
         self._models: dict = {}  # member parameter row -> (MjModel, rest height)
         self._batch_key = None
-        self._rollout = None
+        self._rollouts = None  # per thread: (Rollout, MjData), built on the first step
 
     def params(self) -> dict:
         out = {k: (v.tolist() if v.size > 1 else float(v[0])) for k, v in self.members.items()}
@@ -275,27 +278,52 @@ class MujocoBatch:
         wl, wr = self.wheel_speeds(vs, ws)
         return np.stack([wl, wl, wr, wr, wl, wl, wr, wr], axis=1)
 
+    def _start_threads(self, models):
+        if not hasattr(_mj_rollout, "Rollout"):
+            raise LinterpError(
+                f"plant.stepping = 'rollout' needs mujoco.rollout.Rollout (MuJoCo "
+                f"{mujoco.__version__} has none); use plant.stepping = 'loop'"
+            )
+        # one pool-less Rollout (nthread = 0: it runs on its calling thread) and one
+        # MjData per thread of ours
+        self._rollouts = [_mj_rollout.Rollout(nthread=0) for _ in range(self.nthread)]
+        self._datas = [mujoco.MjData(models[0]) for _ in range(self.nthread)]
+        self._pool = ThreadPoolExecutor(self.nthread) if self.nthread > 1 else None
+
+    def _roll_members(self, t, members, models, init, warm, ctrl):
+        """Members ``members`` one rollout call each, on thread ``t``'s Rollout and MjData;
+        each member's final warm start is read from the MjData its call leaves."""
+        roll, d = self._rollouts[t], self._datas[t]
+        nsub = ctrl.shape[1]
+        for b in members:
+            roll.rollout([models[b]], [d], init[b : b + 1], ctrl[b : b + 1], control_spec=_CTRL,
+                         skip_checks=True, nstep=nsub, initial_warmstart=warm[b : b + 1],
+                         state=self._out[b : b + 1], sensordata=self._sens[b : b + 1])  # fmt: skip
+            self._warm[b] = d.qacc_warmstart
+
     def _advance(self, models, init, warm, ctrl):
-        """One rollout call: every member from (init, warm) under ctrl; (B, nsub, nfull)."""
+        """Every member from (init, warm) under ctrl: ((B, nsub, nfull) states, (B, nv)
+        final warm starts), in the preallocated buffers."""
         B, nsub = ctrl.shape[:2]
-        if self._rollout is None:
-            if not hasattr(_mj_rollout, "Rollout"):
-                raise LinterpError(
-                    f"plant.stepping = 'rollout' needs mujoco.rollout.Rollout (MuJoCo "
-                    f"{mujoco.__version__} has none); use plant.stepping = 'loop'"
-                )
-            # nthread = 1: rollout on the calling thread, no pool
-            self._rollout = _mj_rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
-            self._datas = [mujoco.MjData(models[0]) for _ in range(self.nthread)]
+        if self._rollouts is None:
+            self._start_threads(models)
         key = (B, nsub)
         if getattr(self, "_buf_key", None) != key:
             self._out = np.empty((B, nsub, init.shape[1]))
             self._sens = np.empty((B, nsub, 0))
+            self._warm = np.empty((B, models[0].nv))
             self._buf_key = key
-        self._rollout.rollout(models, self._datas, init, ctrl, control_spec=_CTRL,
-                              skip_checks=True, nstep=nsub, initial_warmstart=warm,
-                              state=self._out, sensordata=self._sens)  # fmt: skip
-        return self._out
+        # rollout's skip_checks path reads and writes raw C-contiguous float64 buffers
+        init, warm, ctrl = (np.ascontiguousarray(a, dtype=float) for a in (init, warm, ctrl))
+        if self._pool is None:
+            self._roll_members(0, range(B), models, init, warm, ctrl)
+        else:
+            T = self.nthread
+            jobs = [self._pool.submit(self._roll_members, t, range(t, B, T), models, init,
+                                      warm, ctrl) for t in range(T)]  # fmt: skip
+            for j in jobs:
+                j.result()
+        return self._out, self._warm
 
     def step(self, state, V, W, n, Ts):
         h = self.timestep
@@ -316,20 +344,17 @@ class MujocoBatch:
         phys = np.ascontiguousarray(state[_N_HEAD:, src].T)
         vs, ws = state[5, src], state[6, src]
         ctrl, vs, ws = self._controls(vs, ws, V[src], W[src], nsub)
-        out = self._advance(models, phys[:, :nfull].copy(), phys[:, nfull:].copy(), ctrl)
-        return self._read(state, out, phys, vs, ws, good, nsub)
+        out, warm = self._advance(models, phys[:, :nfull].copy(), phys[:, nfull:].copy(), ctrl)
+        return self._read(state, out, warm, phys, vs, ws, good, nsub)
 
-    def _read(self, state, out, phys, vs, ws, good, nsub):
-        """The next state (n_state, B) from the rollout's last substep."""
+    def _read(self, state, out, warm, phys, vs, ws, good, nsub):
+        """The next state (n_state, B) from the rollout's last substep and the members'
+        final warm starts."""
         h = self.timestep
         last = out[:, -1]
-        prev = out[:, -2] if nsub > 1 else phys[:, : last.shape[1]]
-        nq = 11
-        qv = slice(1 + nq, 1 + nq + 10)
         nxt = np.empty_like(state)
         nxt[_N_HEAD : _N_HEAD + last.shape[1]] = last.T
-        # warm start of the next call: the acceleration applied over the last substep
-        nxt[_N_HEAD + last.shape[1] :] = ((last[:, qv] - prev[:, qv]) / h).T
+        nxt[_N_HEAD + last.shape[1] :] = warm.T
         th_prev = state[2]
         for b in range(state.shape[1]):
             q = last[b, 4:8]
