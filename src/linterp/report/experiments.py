@@ -355,7 +355,10 @@ def _scenario_lines(name: str, meta0: dict) -> list[str]:
     if sc:
         lines.append("Scenario: " + "; ".join(f"{k} = {v}" for k, v in sc.items()) + ".")
         lines.append("")
-    lines.append(f"Plant: `{meta0.get('plant')}`; reference: {meta0.get('reference')}.")
+    # a contact solver's release changes every cost: name the MuJoCo that computed them
+    mj = meta0.get("versions", {}).get("mujoco")
+    built = f" (MuJoCo {mj})" if mj else ""
+    lines.append(f"Plant: `{meta0.get('plant')}`{built}; reference: {meta0.get('reference')}.")
     lines.append("")
     return lines
 

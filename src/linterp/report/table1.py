@@ -322,6 +322,7 @@ def _describe_source(path: Path, meta: dict) -> str:
     return (
         f"`{path.name}`: p = {meta['p']}, n = {meta['n']}, v_law = {meta['v_law']}, "
         f"seed = {meta['seed']}, linterp {meta['version']}"
+        + (f", MuJoCo {mj}" if (mj := meta.get("versions", {}).get("mujoco")) else "")
         + (f", created {meta['created']}" if meta.get("created") else "")
     )
 
