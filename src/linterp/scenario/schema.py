@@ -322,7 +322,7 @@ _BASE["plant"].update(
         "stepping": Field(
             "str",
             None,
-            "MuJoCo stepping: one rollout call per sample, or the per-run loop (mujoco)",
+            "MuJoCo stepping: one rollout call per run and sample (Ts/h steps), or the per-step loop; the same bits (mujoco)",
             choices=("rollout", "loop"),
             kinds=_MJ,
         ),  # fmt: skip
