@@ -5,7 +5,8 @@ scenarios on the analytic Pioneer and on a MuJoCo model) and writes, per gains l
 the scenarios whose run reached the trajectory on the analytic plant but diverged or
 never reached it on MuJoCo, and the reverse, with what describes them: the scenario's
 family, start offset, actuator-disturbance bound, the MuJoCo member's friction and mass,
-the peak error and the share of saturated commands on each plant. Writes markdown to
+the analytic cost from reach, the whole-run cost on each plant (finite whether or not a
+run reaches) and the share of saturated commands on each plant. Writes markdown to
 --out/failures_{model}.md (atomically). Usage:
 
     PYTHONPATH=src python scripts/mujoco_transfer_failures.py --out results/mujoco/transfer --model fast
@@ -16,6 +17,8 @@ from __future__ import annotations
 import argparse
 from collections import Counter
 from pathlib import Path
+
+import numpy as np
 
 from linterp.io.results import atomic_path, read_frame
 
@@ -36,7 +39,7 @@ def _pair(out: Path, label: str, model: str):
 def _row(s: int, a, m) -> str:
     return (f"| {s} | {a['family']} | {a['offset']:.2f} | {a['disturbance_bound']:.2f} | "
             f"{m['friction']:.2f} | {m['mass']:.1f} | {a['status']} / {m['status']} | "
-            f"{a['peak_error']:.3g} / {m['peak_error']:.3g} | "
+            f"{a['cost_reach']:.3g} | {a['cost_whole']:.3g} / {m['cost_whole']:.3g} | "
             f"{a['saturated_share']:.2f} / {m['saturated_share']:.2f} |")  # fmt: skip
 
 
@@ -45,6 +48,9 @@ def label_section(label: str, ana, mj, limit: int = 12) -> list[str]:
     only_mj = ana.index[ok_a & ~ok_m]
     only_ana = ana.index[~ok_a & ok_m]
     worse = int((mj["cost_reach"] > 10 * ana["cost_reach"]).sum())
+    # how well the analytic robot follows the runs it reaches and the skid-steer robot not
+    q = np.quantile(ana.loc[ok_a, "cost_reach"], 0.5) if ok_a.any() else np.nan
+    there = np.median(ana.loc[only_mj, "cost_reach"]) if len(only_mj) else np.nan
     fam = Counter(ana.loc[only_mj, "family"])
     lines = [
         f"### {label}",
@@ -52,18 +58,21 @@ def label_section(label: str, ana, mj, limit: int = 12) -> list[str]:
         f"Fail only on MuJoCo: {len(only_mj)} (by family: "
         + (", ".join(f"{k} {v}" for k, v in fam.most_common()) or "none")
         + f"); fail only on the analytic plant: {len(only_ana)}; both fail: "
-        f"{int((~ok_a & ~ok_m).sum())}; MuJoCo cost > 10 × the analytic one: {worse}.",
+        f"{int((~ok_a & ~ok_m).sum())}; MuJoCo cost > 10 × the analytic one: {worse}. "
+        f"Analytic cost from reach, median: {there:.3g} over the runs that fail only on MuJoCo, "
+        f"{q:.3g} over all it reaches.",
         "",
     ]
     if len(only_mj):
         lines += [
             "| scenario | family | offset (m) | disturbance bound | μ | chassis kg | status: "
-            "analytic / MuJoCo | peak error (m) | saturated share |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "analytic / MuJoCo | analytic cost from reach | whole-run cost: analytic / MuJoCo "
+            "| saturated share |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         lines += [_row(int(s), ana.loc[s], mj.loc[s]) for s in list(only_mj)[:limit]]
         if len(only_mj) > limit:
-            lines.append(f"| … {len(only_mj) - limit} more | | | | | | | | |")
+            lines.append(f"| … {len(only_mj) - limit} more | | | | | | | | | |")
         lines.append("")
     return lines
 
