@@ -58,9 +58,13 @@ def label_section(label: str, ana, mj, limit: int = 12) -> list[str]:
         f"Fail only on MuJoCo: {len(only_mj)} (by family: "
         + (", ".join(f"{k} {v}" for k, v in fam.most_common()) or "none")
         + f"); fail only on the analytic plant: {len(only_ana)}; both fail: "
-        f"{int((~ok_a & ~ok_m).sum())}; MuJoCo cost > 10 × the analytic one: {worse}. "
-        f"Analytic cost from reach, median: {there:.3g} over the runs that fail only on MuJoCo, "
-        f"{q:.3g} over all it reaches.",
+        f"{int((~ok_a & ~ok_m).sum())}; MuJoCo cost > 10 × the analytic one: {worse}."
+        + (
+            f" Analytic cost from reach, median: {there:.3g} over the runs that fail only on "
+            f"MuJoCo, {q:.3g} over all it reaches."
+            if len(only_mj)
+            else ""
+        ),  # fmt: skip
         "",
     ]
     if len(only_mj):
