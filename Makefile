@@ -105,6 +105,8 @@ mujoco:
 	$(LINTERP) report --results $(MUJOCO_OUT) --out $(MUJOCO_OUT)/report --no-paper-law
 	$(LINTERP) experiment all --config configs/experiments_mujoco.toml --out $(MUJOCO_OUT)/experiments
 	$(LINTERP) experiment circles --config configs/experiments_mujoco.toml --out $(MUJOCO_OUT)/experiments-friction0.6 --set plant.friction=0.6
+	$(LINTERP) experiment all --config configs/experiments_mujoco.toml --out $(MUJOCO_OUT)/experiments-fast --set plant.timestep=0.005 --set plant.effective_track=0.7399 --set experiments.disturbance.runs=20
+	PYTHONPATH=src $(PYTHON) scripts/mujoco_sec5_compare.py --reference $(MUJOCO_OUT)/experiments --fast $(MUJOCO_OUT)/experiments-fast --out $(MUJOCO_OUT)/sec5_fast_model.md
 	PYTHONPATH=src $(PYTHON) scripts/mujoco_robustness.py
 
 # The baselines C4 (VFO) and C5 (Kanayama) tuned on the Table 1 scenario:
