@@ -1,0 +1,111 @@
+"""The Sec. 5 experiments on the fast MuJoCo model against the reference model.
+
+Reads two output directories of ``linterp experiment all`` with the same gains, one per
+MuJoCo model (--reference, --fast), and writes a markdown table (--out, atomically): for
+the single runs (square, circles) each controller's status, final C^Φ of eq. (25) on
+both models, their relative difference, the largest distance between the two robot
+paths and the median position error |e| of each; for the seeded disturbance experiment
+each controller's mean and median cost over the seeds, the seeds with cost > 1 (lost the
+trajectory), the median per-seed relative cost difference and the seeds on which the two
+models agree about cost > 1. Usage:
+
+    PYTHONPATH=src python scripts/mujoco_sec5_compare.py --reference results/mujoco/experiments \\
+        --fast results/mujoco/experiments-fast --out results/mujoco/sec5_fast_model.md
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from linterp.io.names import experiment_metrics, experiment_run
+from linterp.io.results import atomic_path, read_frame
+
+LABELS = ("C1", "C2", "C3", "C4", "C5")
+LOST = 1.0  # a disturbance seed with C^Φ > 1 m² has lost the trajectory (docs/mujoco.md)
+
+
+def _run(out: Path, name: str, lab: str):
+    """(time series up to the divergence, status, final cost: inf when diverged)."""
+    df, meta = read_frame(out / experiment_run(name, lab))
+    if meta.get("status") == "diverged":
+        k = int(meta["diverged_at"])
+        return df.iloc[: k + 1], f"diverged at sample {k}", np.inf
+    return df, str(meta.get("status")), float(df["cum_cost"].iloc[-1])
+
+
+def _rel(a: float, b: float) -> str:
+    if not (np.isfinite(a) and np.isfinite(b)):
+        return "—"
+    return f"{abs(b / a - 1.0):.2g}"
+
+
+def single_rows(ref: Path, fast: Path, name: str) -> list[str]:
+    rows = []
+    for lab in LABELS:
+        (dr, sr, cr), (df, sf, cf) = _run(ref, name, lab), _run(fast, name, lab)
+        n = min(len(dr), len(df))
+        gap = np.hypot(dr["x"].to_numpy()[:n] - df["x"].to_numpy()[:n],
+                       dr["y"].to_numpy()[:n] - df["y"].to_numpy()[:n]).max()  # fmt: skip
+        med = [float(np.median(np.hypot(d["e_x"], d["e_y"]))) for d in (dr, df)]
+        rows.append(f"| {name} | {lab} | {sr} / {sf} | {cr:.4g} | {cf:.4g} | {_rel(cr, cf)} | "
+                    f"{gap:.3g} | {med[0]:.3g} / {med[1]:.3g} |")  # fmt: skip
+    return rows
+
+
+def seeded_rows(ref: Path, fast: Path, name: str = "disturbance") -> list[str]:
+    mr, _ = read_frame(ref / experiment_metrics(name))
+    mf, _ = read_frame(fast / experiment_metrics(name))
+    # the seeds both ran (seed m draws from SeedSequence(seed, spawn_key=(m,)) whatever
+    # the number of seeds, so the fast model's 20 are the reference's first 20)
+    mr = mr[mr["seed"].isin(mf["seed"])]
+    rows = []
+    for lab in LABELS:
+        a = mr[mr["controller"] == lab].sort_values("seed")["cost"].to_numpy(float)
+        b = mf[mf["controller"] == lab].sort_values("seed")["cost"].to_numpy(float)
+        rel = np.median(np.abs(b / a - 1.0))
+        agree = int(((a > LOST) == (b > LOST)).sum())
+        rows.append(f"| {lab} | {a.mean():.4g} / {b.mean():.4g} | {np.median(a):.4g} / "
+                    f"{np.median(b):.4g} | {int((a > LOST).sum())} / {int((b > LOST).sum())} | "
+                    f"{rel:.2g} | {agree}/{a.size} |")  # fmt: skip
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reference", type=Path, default=Path("results/mujoco/experiments"))
+    ap.add_argument("--fast", type=Path, default=Path("results/mujoco/experiments-fast"))
+    ap.add_argument("--out", type=Path, default=Path("results/mujoco/sec5_fast_model.md"))
+    a = ap.parse_args()
+    _, meta = read_frame(a.fast / experiment_run("square", "C1"))
+    head1 = ("| experiment | controller | status: reference / fast | final C^Φ reference | "
+             "fast | relative difference | largest path distance (m) | median abs e (m): "
+             "reference / fast |\n|---|---|---|---|---|---|---|---|")  # fmt: skip
+    head2 = ("| controller | mean C^Φ: reference / fast | median | seeds with C^Φ > 1 | "
+             "per-seed relative difference, median | seeds on which both agree about "
+             "C^Φ > 1 |\n|---|---|---|---|---|---|")  # fmt: skip
+    single = single_rows(a.reference, a.fast, "square") + single_rows(
+        a.reference, a.fast, "circles"
+    )
+    text = (
+        "# The Sec. 5 experiments on the fast MuJoCo model and on the reference model\n\n"
+        f"Reference: `{a.reference.name}`; fast model: `{a.fast.name}` (plant "
+        f"{meta.get('plant')}, variant {meta.get('variant')}); the same gains (the best of "
+        "the mujoco tuning on the reference model). Versions "
+        f"{meta.get('versions')}. Generated by scripts/mujoco_sec5_compare.py.\n\n"
+        "## Square and circles (one run each)\n\n" + head1 + "\n" + "\n".join(single) + "\n\n"
+        "## Disturbance (the seeds both models ran)\n\n"
+        + head2
+        + "\n"
+        + "\n".join(seeded_rows(a.reference, a.fast))
+        + "\n"
+    )
+    with atomic_path(a.out) as tmp:
+        tmp.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
