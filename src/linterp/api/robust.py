@@ -51,8 +51,6 @@ def robust_tune(
     ``on_start(spec)`` hears each p's run before it starts; ``backend`` ``dask`` runs the
     candidates' blocks on the cluster whose scheduler is ``scheduler`` (tcp://HOST:PORT),
     with the same results as on the local backends."""
-    from .._files import ensure_writable_dir, locked_dir, removed_if_left_empty
-
     ps = ps_of(p)
     _check_share(max_saturated_share)
     cfg = config_of(config, sets, root_box(roots))
@@ -67,9 +65,19 @@ def robust_tune(
                      window=tuning_window(window or sset.window), chunk_size=chunk_size,
                      max_saturated_share=max_saturated_share,
                      max_reversing_share=max_reversing_share)  # fmt: skip
-    with removed_if_left_empty(out):  # a run that fails at once leaves no empty --out
+    return _in_out(out, sset, specs, (method, evaluator, obj, antiwindup, complex_pair),
+                   overwrite, progress, on_result, on_start)  # fmt: skip
+
+
+def _in_out(out, sset, specs, run, overwrite, progress, on_result, on_start) -> list:
+    """Every p's run into ``out``, created for it (and removed again if a run that fails
+    at once leaves it empty), under one lock from the check of existing tables to the
+    last write."""
+    from .._files import ensure_writable_dir, locked_dir, removed_if_left_empty
+
+    method, evaluator, obj, antiwindup, complex_pair = run
+    with removed_if_left_empty(out):
         out_dir = ensure_writable_dir(out)
-        # one run per --out: the check of existing tables and their writing under one lock
         with locked_dir(out_dir, "out", "another 'linterp robust'"):
             stems = _stems(out_dir, sset, specs, antiwindup, method, complex_pair, overwrite)
             return _run_each(sset, specs, stems, method, evaluator, obj, antiwindup, progress,
