@@ -211,7 +211,8 @@ optimum:
 # Every committed figure, by the one target that regenerates it. `make figures` runs them
 # all (hours: bench-tuning, optimum, robust and mujoco dominate); `make figures-list`
 # prints the table, which tests/test_figures.py checks against the committed PNGs.
-FIGURE_TARGETS          = table1 atrest example-run experiments robust mujoco bench-tuning optimum
+FIGURE_TARGETS          = table1 atrest example-run experiments robust mujoco bench-tuning optimum \
+                          benchmark benchmark-all benchmark-reach
 FIGURES_table1          = $(RESULTS)/report/*.png
 FIGURES_atrest          = $(RESULTS)/atrest/report/*.png
 FIGURES_example-run     = $(RESULTS)/example_run_p2.png
@@ -221,6 +222,9 @@ FIGURES_robust          = $(RESULTS)/robust/*.png $(RESULTS)/robust/experiments/
 FIGURES_mujoco          = $(RESULTS)/mujoco/*/*.png
 FIGURES_bench-tuning    = benchmarks/results/tuning/*.png
 FIGURES_optimum         = benchmarks/results/optimum/*.png
+FIGURES_benchmark       = $(RESULTS)/benchmark/*.png
+FIGURES_benchmark-all   = $(RESULTS)/benchmark/all-controllers/*.png
+FIGURES_benchmark-reach = $(RESULTS)/benchmark/reach/*.png
 figures: $(FIGURE_TARGETS)
 
 figures-list:
@@ -242,7 +246,7 @@ BENCHMARK_FAST  = li-p0,li-p1,li-p2,li-p1-conditional,li-p2-conditional,vfo,kana
 BENCHMARK_BOARD = matrix.parquet tuning.parquet benchmark.json leaderboard.parquet pairwise.parquet \
                   leaderboard.md leaderboard.html ecdf.png failure.png pareto.png heatmap.png winloss.png
 BENCHMARK_SEED  = tuning.parquet benchmark.json leaderboard.parquet leaderboard.md
-.PHONY: benchmark benchmark-all
+.PHONY: benchmark benchmark-all benchmark-reach
 benchmark:
 	for s in 0 1 2; do $(LINTERP) benchmark $(BENCHMARK_SETS) --controllers $(BENCHMARK_FAST) \
 	  --budget 400 --n-scenarios 32 --n-validation 500 --seed $$s --margin --jobs $(JOBS) \
@@ -253,6 +257,7 @@ benchmark:
 	  cp $(BENCHMARK_WORK)/seed$$s/$$f $(BENCHMARK_OUT)/seeds/seed$$s/$$f; done; done
 	$(PYTHON) scripts/benchmark_seeds.py --out $(BENCHMARK_OUT)/seeds/ranking.md \
 	  $(BENCHMARK_WORK)/seed0 $(BENCHMARK_WORK)/seed1 $(BENCHMARK_WORK)/seed2
+	$(PYTHON) scripts/benchmark_verdicts.py $(BENCHMARK_OUT) --out $(BENCHMARK_OUT)/verdicts.md
 benchmark-all:
 	for s in 0 1 2; do $(LINTERP) benchmark $(BENCHMARK_SETS) --budget 24 --n-scenarios 8 \
 	  --n-validation 32 --seed $$s --jobs $(JOBS) --out $(BENCHMARK_WORK)/all-seed$$s --quiet \
@@ -264,3 +269,16 @@ benchmark-all:
 	  cp $(BENCHMARK_WORK)/all-seed$$s/$$f $(BENCHMARK_OUT)/all-controllers/seeds/seed$$s/$$f; done; done
 	$(PYTHON) scripts/benchmark_seeds.py --out $(BENCHMARK_OUT)/all-controllers/seeds/ranking.md \
 	  $(BENCHMARK_WORK)/all-seed0 $(BENCHMARK_WORK)/all-seed1 $(BENCHMARK_WORK)/all-seed2
+	$(PYTHON) scripts/benchmark_verdicts.py $(BENCHMARK_OUT)/all-controllers \
+	  --out $(BENCHMARK_OUT)/all-controllers/verdicts.md
+# benchmark-reach: make benchmark under the paper's reach cost everywhere (no matrix kept)
+benchmark-reach:
+	for s in 0 1 2; do $(LINTERP) benchmark $(subst --cost window,--cost reach,$(BENCHMARK_SETS)) \
+	  --controllers $(BENCHMARK_FAST) --budget 400 --n-scenarios 32 --n-validation 500 --seed $$s \
+	  --margin --jobs $(JOBS) --out $(BENCHMARK_WORK)/reach-seed$$s --quiet || exit 1; done
+	mkdir -p $(BENCHMARK_OUT)/reach
+	for f in $(filter-out matrix.parquet leaderboard.html,$(BENCHMARK_BOARD)); do \
+	  cp $(BENCHMARK_WORK)/reach-seed0/$$f $(BENCHMARK_OUT)/reach/$$f; done
+	$(PYTHON) scripts/benchmark_seeds.py --out $(BENCHMARK_OUT)/reach/ranking.md \
+	  $(BENCHMARK_WORK)/reach-seed0 $(BENCHMARK_WORK)/reach-seed1 $(BENCHMARK_WORK)/reach-seed2
+	$(PYTHON) scripts/benchmark_verdicts.py $(BENCHMARK_OUT)/reach --out $(BENCHMARK_OUT)/reach/verdicts.md
