@@ -95,3 +95,22 @@ def li_controllers(draw, B: int, low: float = 0.5, **extra):
         if draw(st.booleans()):
             kw["accel_limits"] = (draw(st.floats(0.1, 1.0)), draw(st.floats(0.5, 3.0)))
     return LinearInterpolation.from_roots(np.array(roots).reshape(B, p + 1), TS, **kw)
+
+
+def chromium() -> str | None:
+    """The headless browser of the HTML tests (Debian's chromium package), or None."""
+    import shutil
+
+    return next(
+        (shutil.which(c) for c in ("chromium", "chromium-browser", "google-chrome")
+         if shutil.which(c)), None,
+    )  # fmt: skip
+
+
+def chromium_flags(tmp: Path) -> list[str]:
+    """Headless, offline (no background connections on a closed network), a fresh profile."""
+    return [
+        "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+        "--no-first-run", "--disable-component-update", "--disable-sync",
+        f"--user-data-dir={tmp / 'profile'}",
+    ]  # fmt: skip

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from board_matrix import IDS, LABELS, hand_matrix, make_matrix, make_tuning, synthetic_matrix
+from helpers import chromium, chromium_flags
 from scipy.stats import binomtest, wilcoxon
 
 from linterp.errors import LinterpError
@@ -250,22 +251,13 @@ def test_the_html_page_is_self_contained(tmp_path):
     assert "<script>" in page and "aria-sort" in page
 
 
-def _chromium() -> str | None:
-    import shutil
-
-    return next(
-        (shutil.which(c) for c in ("chromium", "chromium-browser", "google-chrome")
-         if shutil.which(c)), None,
-    )  # fmt: skip
-
-
 def test_leaderboard_in_headless_chromium(tmp_path):
     """The page renders in a real browser, shows the leaderboard's numbers as the Parquet
     file holds them, and a click on the effort header sorts the overall table by effort
     (an order other than the rank's). Skipped where no Chromium is installed."""
     import subprocess
 
-    browser = _chromium()
+    browser = chromium()
     if browser is None:
         pytest.skip("no Chromium installed (apt-get install chromium)")
     matrix, tuning = hand_matrix()
@@ -280,11 +272,7 @@ def test_leaderboard_in_headless_chromium(tmp_path):
     )
     test_page = tmp_path / "probe.html"
     test_page.write_text(page.replace("</body>", probe))
-    flags = [
-        "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--no-first-run", "--disable-component-update", "--disable-sync",
-        f"--user-data-dir={tmp_path / 'profile'}",
-    ]  # fmt: skip
+    flags = chromium_flags(tmp_path)
     dom = subprocess.run([browser, *flags, "--dump-dom", test_page.resolve().as_uri()],
                          capture_output=True, text=True, timeout=120, check=True).stdout  # fmt: skip
     top = board[board["family"] == "all"]

@@ -6,7 +6,7 @@ import re
 
 import numpy as np
 import pytest
-from helpers import small_config
+from helpers import chromium, chromium_flags, small_config
 
 from linterp.errors import LinterpError
 from linterp.io.results import read_tune, write_tune
@@ -236,21 +236,12 @@ def test_report_html_is_self_contained(report):
     assert "<script>" in page and "aria-sort" in page
 
 
-def _chromium() -> str | None:
-    import shutil
-
-    return next(
-        (shutil.which(c) for c in ("chromium", "chromium-browser", "google-chrome")
-         if shutil.which(c)), None,
-    )  # fmt: skip
-
-
 def test_report_html_in_headless_chromium(report, results_dir, tmp_path):
     """The page renders offline in a real browser, shows the Table 1 values, and its
     tables sort on a click (Debian's chromium package; skipped where it is absent)."""
     import subprocess
 
-    browser = _chromium()
+    browser = chromium()
     if browser is None:
         pytest.skip("no Chromium installed (apt-get install chromium)")
     path, text = report
@@ -263,11 +254,7 @@ def test_report_html_in_headless_chromium(report, results_dir, tmp_path):
     )
     test_page = tmp_path / "probe.html"
     test_page.write_text(page.replace("</body>", probe))
-    flags = [
-        "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--no-first-run", "--disable-component-update", "--disable-sync",
-        f"--user-data-dir={tmp_path / 'profile'}",
-    ]  # fmt: skip
+    flags = chromium_flags(tmp_path)
     shot = tmp_path / "shot.png"
     url = (path.parent / "report.html").resolve().as_uri()
     subprocess.run([browser, *flags, f"--screenshot={shot}", "--window-size=1200,2000", url],
