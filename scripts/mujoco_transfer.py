@@ -45,11 +45,21 @@ def _cells(s: dict) -> str:
     return f"{s['diverged']} | {never} | {s['median']:.4g} | {s['p95']:.4g}"
 
 
-def _row_from_files(out: Path, label: str, model: str):
+def validation_files(out: Path, label: str, model: str, benchmark: Path | None = None):
+    """(analytic, MuJoCo) validation files of one gains label, without suffix: this
+    script's own, or with ``benchmark`` a ``linterp benchmark --physics mujoco`` run's
+    (``label`` a controller id, the test set 'robust-v1')."""
+    if benchmark is None:
+        return out / f"validate_{label}_pioneer", out / f"validate_{label}_mujoco_{model}"
+    stem = benchmark / "steps" / "validate" / f"validate_validate-{label}-robust-v1"
+    return Path(f"{stem}-analytic"), Path(f"{stem}-mujoco")
+
+
+def _row_from_files(out: Path, label: str, model: str, benchmark: Path | None = None):
     """(table row or None, MuJoCo summary) from the JSON summaries of an earlier run."""
     import json
 
-    fa, fm = out / f"validate_{label}_pioneer.json", out / f"validate_{label}_mujoco_{model}.json"
+    fa, fm = (f.with_name(f.name + ".json") for f in validation_files(out, label, model, benchmark))
     if not fm.exists():
         return None, None
     ana, mj = json.loads(fa.read_text()), json.loads(fm.read_text())
@@ -71,42 +81,65 @@ def main():
         action="store_true",
         help="no runs: the table from the validation files already in --out",
     )
+    ap.add_argument(
+        "--benchmark",
+        type=Path,
+        help="no runs: the table from this `linterp benchmark --physics mujoco` directory "
+        "(trained and tested on robust-v1); --labels are its controller ids",
+    )
+    ap.add_argument("--table", help="file name of the table in --out (transfer_{model}.md)")
     a = ap.parse_args()
     rows, versions = [], {}
     for label in a.labels.split(","):
-        if a.from_files:
-            row, mj = _row_from_files(a.out, label, a.model)
+        if a.from_files or a.benchmark:
+            row, mj = _row_from_files(a.out, label, a.model, a.benchmark)
             if row:
                 rows.append(row)
                 versions = mj["versions"]
             continue
-        gains = a.gains / f"tune_robust-v1_{label}_candidates.parquet"
-        common = dict(gains=gains, scenario_set="robust-v1", best=True, n_scenarios=a.n_scenarios,
-                      seed=0, out=a.out)  # fmt: skip
-        ana, _ = validate(**common, label=f"{label}_pioneer")
-        t0 = time.perf_counter()
-        opts = MODELS[a.model] | {"nthread": a.threads}
-        mj, _ = validate(**common, label=f"{label}_mujoco_{a.model}", plant="mujoco",
-                         plant_options=opts)  # fmt: skip
-        wall, load = time.perf_counter() - t0, os.getloadavg()[0]
-        gains_txt = ", ".join(f"{k}={v:.4g}" for k, v in mj["gains"].items())
-        rows.append(
-            f"| {label} | {gains_txt} | {_cells(ana)} | {_cells(mj)} | {wall:.0f} s (load {load:.1f}) |"
-        )
-        versions = mj["versions"]
+        row, versions = _run_label(a, label)
+        rows.append(row)
         print(rows[-1], flush=True)
+    _write_table(a, rows, versions)
+
+
+def _run_label(a, label: str) -> tuple[str, dict]:
+    """Validate one gains label on both plants: (its table row, the library versions)."""
+    gains = a.gains / f"tune_robust-v1_{label}_candidates.parquet"
+    common = dict(gains=gains, scenario_set="robust-v1", best=True, n_scenarios=a.n_scenarios,
+                  seed=0, out=a.out)  # fmt: skip
+    ana, _ = validate(**common, label=f"{label}_pioneer")
+    t0 = time.perf_counter()
+    opts = MODELS[a.model] | {"nthread": a.threads}
+    mj, _ = validate(**common, label=f"{label}_mujoco_{a.model}", plant="mujoco",
+                     plant_options=opts)  # fmt: skip
+    wall, load = time.perf_counter() - t0, os.getloadavg()[0]
+    gains_txt = ", ".join(f"{k}={v:.4g}" for k, v in mj["gains"].items())
+    row = (
+        f"| {label} | {gains_txt} | {_cells(ana)} | {_cells(mj)} | {wall:.0f} s (load {load:.1f}) |"
+    )
+    return row, mj["versions"]
+
+
+def _write_table(a, rows: list, versions: dict) -> None:
     head = ("| gains | values | analytic: diverged | never reached | median | P95 | "
             "MuJoCo: diverged | never reached | median | P95 | MuJoCo wall time |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    source = (
+        f"the gains of `linterp benchmark` in {a.benchmark} (each controller tuned on robust-v1 "
+        "as its benchmark.json says)"
+        if a.benchmark
+        else f"the best cvar:0.9 rows of {a.gains}"
+    )
     text = (
         f"# Sim-to-sim transfer of the robust gains (MuJoCo model: {a.model})\n\n"
         f"{a.n_scenarios} fresh scenarios of 'robust-v1' (validation stream, seed 0; the set's "
         f"TOML has sha256 {_set_hash()}…), the same on "
         "both plants; cost eq. (25) from reaching 0.05 m; MuJoCo options "
-        f"{MODELS[a.model] or 'the reference model'}; versions {versions}. "
+        f"{MODELS[a.model] or 'the reference model'}; gains: {source}; versions {versions}. "
         "Generated by scripts/mujoco_transfer.py.\n\n" + head + "\n" + "\n".join(rows) + "\n"
     )
-    path = a.out / f"transfer_{a.model}.md"
+    path = a.out / (a.table or f"transfer_{a.model}.md")
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     print(f"wrote {path}")
