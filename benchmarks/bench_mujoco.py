@@ -12,7 +12,11 @@ each of --runs rounds so that a changing machine load hits every variant alike:
 * ``fast …``    the same with each cheaper model of --fast (MuJoCo step and cone, with
                 the model's own calibrated effective track: docs/mujoco.md).
 
-Also µs per MuJoCo step of each model (one ``MjData``, ``mj_step`` with ``nstep``, a
+Beside it, the seconds the episode spent inside ``mj_step`` (MuJoCo's own step timer,
+wall time within the call, summed over the threads or members; other load inflates it):
+what no change to the code around the physics can remove, so on a quiet machine --cores
+divided by it bounds the rate of that model. Also µs per MuJoCo step
+of each model (one ``MjData``, ``mj_step`` with ``nstep``, a
 turning robot): the physics floor. Each measurement records the 1-minute load average
 beside it, and the CPU time of the threads that simulated (a load-independent measure:
 --cores divided by the CPU seconds per simulation is the rate on free cores, if the
@@ -36,9 +40,18 @@ import numpy as np
 CONFIG = "configs/mujoco.toml"
 
 
-def _episode(plant_kw: dict, roots: np.ndarray, seconds: float) -> tuple[float, float]:
-    """(wall time, CPU time of the process's threads) of one batch of closed-loop
-    episodes on a MuJoCo plant built from kw."""
+def _physics_seconds(plant) -> float:
+    """Seconds spent inside ``mj_step`` by the plant's MjData since they were reset (MuJoCo's
+    own step timer, summed over threads or members): the physics share of an episode."""
+    import mujoco
+
+    datas = plant._batched._datas if plant._batched is not None else plant._pool
+    return float(sum(d.timer[mujoco.mjtTimer.mjTIMER_STEP].duration for d in datas))
+
+
+def _episode(plant_kw: dict, roots: np.ndarray, seconds: float) -> tuple[float, float, float]:
+    """(wall time, CPU time of the process's threads, seconds inside mj_step) of one batch
+    of closed-loop episodes on a MuJoCo plant built from kw."""
     from linterp.core.controllers import LinearInterpolation
     from linterp.core.engine import simulate
     from linterp.native.loop import CompiledController
@@ -55,18 +68,20 @@ def _episode(plant_kw: dict, roots: np.ndarray, seconds: float) -> tuple[float, 
     res = simulate(ctrl, plant, scen.reference, scen.pose0, n, speeds0=scen.speeds0,
                    record=False, window=scen.window)  # fmt: skip
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    physics = _physics_seconds(plant)
     if res.diverged.any():
         raise RuntimeError(f"{int(res.diverged.sum())} benchmark runs diverged: {plant_kw}")
-    return wall, cpu
+    return wall, cpu, physics
 
 
-def _loop(pool, cores, roots, seconds) -> tuple[float, float]:
-    """The stepping loop, the batch split over the worker processes: (wall, summed CPU)."""
+def _loop(pool, cores, roots, seconds) -> tuple[float, float, float]:
+    """The stepping loop, the batch split over the worker processes: (wall, summed CPU,
+    summed physics)."""
     t0 = time.perf_counter()
     parts = np.array_split(roots, cores)
     futs = [pool.submit(_episode, {"stepping": "loop"}, p, seconds) for p in parts if len(p)]
-    cpu = sum(f.result()[1] for f in futs)
-    return time.perf_counter() - t0, cpu
+    got = [f.result() for f in futs]
+    return time.perf_counter() - t0, sum(g[1] for g in got), sum(g[2] for g in got)
 
 
 def _fast_models(text: str) -> dict:
@@ -100,12 +115,13 @@ def step_cost(timestep: float, cone: str, seconds: float = 2.0) -> float:
 
 
 def _record(rows, variant, times, batch, seconds):
-    wall, cpu = times
+    wall, cpu, physics = times
     rows.append({"variant": variant, "wall_s": wall, "sims_per_s": batch / wall,
-                 "cpu_s_per_sim": cpu / batch, "episode_s": seconds, "batch": batch,
-                 "load1": os.getloadavg()[0]})  # fmt: skip
-    print(f"  {variant:<20} {batch / wall:7.2f} sims/s, {cpu / batch:.3f} CPU s per sim "
-          f"({wall:.1f} s, load {rows[-1]['load1']:.1f})", flush=True)  # fmt: skip
+                 "cpu_s_per_sim": cpu / batch, "physics_s_per_sim": physics / batch,
+                 "episode_s": seconds, "batch": batch, "load1": os.getloadavg()[0]})  # fmt: skip
+    print(f"  {variant:<20} {batch / wall:7.2f} sims/s, {cpu / batch:.3f} CPU s per sim, "
+          f"{physics / batch:.3f} s of it in mj_step ({wall:.1f} s, load "
+          f"{rows[-1]['load1']:.1f})", flush=True)  # fmt: skip
 
 
 def measure(a) -> dict:
@@ -136,6 +152,7 @@ def summary(res: dict) -> dict:
         rs = [r for r in res["rows"] if r["variant"] == v]
         med[v] = {"sims_per_s": statistics.median(r["sims_per_s"] for r in rs),
                   "cpu_s_per_sim": statistics.median(r["cpu_s_per_sim"] for r in rs),
+                  "physics_s_per_sim": statistics.median(r["physics_s_per_sim"] for r in rs),
                   "load1": [round(r["load1"], 2) for r in rs]}  # fmt: skip
         med[v]["over_loop"] = med[v]["sims_per_s"] / med["loop"]["sims_per_s"]
     med["us_per_step"] = {k: statistics.median(s[k] for s in res["step_cost"])
@@ -147,14 +164,17 @@ def table(med: dict, a) -> str:
     names = {"loop": f"stepping loop, {a.cores} processes",
              "rollout": f"rollout, reference model, {a.cores} threads"}  # fmt: skip
     lines = [f"| path | sims/s of {a.seconds:g} s episodes (median of {a.runs}) | × loop | "
-             f"CPU s per sim | {a.cores} / CPU s per sim | load averages |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
+             f"CPU s per sim | {a.cores} / CPU s per sim | s in mj_step per sim | "
+             f"{a.cores} / s in mj_step | load averages |",
+             "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for v, m in med.items():
         if isinstance(m, dict) and "sims_per_s" in m:
             label = names.get(v, f"rollout, {v}, {a.cores} threads")
             lines.append(
                 f"| {label} | {m['sims_per_s']:.2f} | {m['over_loop']:.2f} | "
-                f"{m['cpu_s_per_sim']:.3f} | {a.cores / m['cpu_s_per_sim']:.2f} | {m['load1']} |"
+                f"{m['cpu_s_per_sim']:.3f} | {a.cores / m['cpu_s_per_sim']:.2f} | "
+                f"{m['physics_s_per_sim']:.3f} | {a.cores / m['physics_s_per_sim']:.2f} | "
+                f"{m['load1']} |"
             )
     steps = ", ".join(f"{k} {v:.1f}" for k, v in med["us_per_step"].items())
     return "\n".join(lines + ["", f"µs per MuJoCo step (one core, median of {a.runs}): {steps}"])
