@@ -47,12 +47,10 @@ from mujoco import rollout as _mj_rollout
 from ..errors import LinterpError
 from .mujoco import start_speeds
 
-__all__ = ["MujocoBatch", "build_model", "VARIANT_KEYS", "FAST_OPTIONS"]
+__all__ = ["MujocoBatch", "build_model", "VARIANT_KEYS"]
 
 # per-member physical parameters: each distinct row of them is one MjModel
 VARIANT_KEYS = ("friction", "mass", "wheel_radius", "track")
-# what the `fast` model changes (docs/mujoco.md, chosen from measurements)
-FAST_OPTIONS = {"timestep": 0.005, "cone": "pyramidal"}
 
 _WHEELS = ("front_left", "rear_left", "front_right", "rear_right")
 _LEFT = np.array([True, True, False, False])
