@@ -95,3 +95,49 @@ def test_bad_plant_options_are_one_line_and_create_nothing(tmp_path, extra, frag
     assert r.exit_code == 2, r.output
     assert fragment in r.output and "Traceback" not in r.output
     assert not out.exists()
+
+
+def _tracker(kind: str, B: int, Ts: float):
+    """B members of one of the field's trackers, gains spread around their defaults."""
+    from linterp.core.ltvlqr import LTVLQR
+    from linterp.core.paths import RPP_DEFAULTS, PurePursuit, Stanley
+    from linterp.core.trackers import Ramsete
+
+    f = np.linspace(0.7, 1.4, B)
+    if kind == "stanley":
+        return Stanley(1.0 * f, 0.5 * f, 3.0 * f, 0.1 * f, Ts)
+    if kind == "rpp":
+        return PurePursuit(**{k: v * f for k, v in RPP_DEFAULTS.items()}, Ts=Ts,
+                           use_regulated_linear_velocity_scaling=True,
+                           use_rotate_to_heading=True)  # fmt: skip
+    if kind == "ramsete":
+        return Ramsete(2.0 * f, 0.7 * np.ones(B), Ts)
+    return LTVLQR(*(np.ones(B) * q for q in (1.0, 1.0, 0.5)), 1.0 * f, 2.0 * f, Ts)
+
+
+def _member(ctrl, m: int):
+    """Member m of a batch of trackers, alone: every per-member gain array sliced."""
+    import dataclasses
+
+    kw = {}
+    for f in dataclasses.fields(ctrl):
+        if f.init:
+            v = getattr(ctrl, f.name)
+            kw[f.name] = v[m : m + 1] if np.ndim(v) == 1 and len(v) == ctrl.batch else v
+    return type(ctrl)(**kw)
+
+
+@pytest.mark.parametrize("kind", ["stanley", "rpp", "ramsete", "ltvlqr"])
+def test_every_tracker_validates_on_mujoco_and_a_block_equals_each_run_alone(tmp_path, kind):
+    """The path followers have no one-sample compiled step (they read the whole reference):
+    on MuJoCo they run their numpy step, the others their compiled step. Either way member
+    c·S + s of a block is candidate c on scenario s alone, and no run diverges."""
+    sset = load_scenario_set(_tiny_set(tmp_path))
+    scen = sset.draw(0, 2)
+    ctrl = _tracker(kind, 4, sset.Ts)
+    block = run_block_mujoco(sset, scen, ctrl, 0.05)
+    assert np.isfinite(block["cost_whole"]).all() and (block["diverged_at"] < 0).all()
+    for m in range(4):
+        alone = run_block_mujoco(sset, [scen[m % 2]], _member(ctrl, m), 0.05)
+        for k, v in alone.items():
+            np.testing.assert_array_equal(block[k][m], v[0], err_msg=f"{k}, member {m}")

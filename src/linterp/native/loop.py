@@ -46,6 +46,7 @@ __all__ = [
     "simulate",
     "step",
     "unsupported",
+    "with_compiled_step",
 ]
 
 BLOCK = 64  # members per progress piece and thread: the granularity callers cut work into
@@ -541,6 +542,15 @@ class CompiledController:
         return V, W, mem
 
 
+def with_compiled_step(controller):
+    """The controller as :class:`CompiledController` where the C step covers it, else
+    itself: the numpy controller for what C does not cover and for the path followers,
+    which read the whole reference (the numpy engine steps any plant with either)."""
+    if unsupported(controller, Kinematic()) is None and type(controller) not in PATH_FOLLOWERS:
+        return CompiledController(controller)
+    return controller
+
+
 def closed_loop(controller, plant, reference, pose0, n_steps=None, *, on_step=None,
                 threads=None, **kw):  # fmt: skip
     """Every workload's closed loop: the compiled one where it covers the run; else the
@@ -559,6 +569,5 @@ def closed_loop(controller, plant, reference, pose0, n_steps=None, *, on_step=No
         res = simulate(controller, plant, reference, pose0, n_steps, threads=threads, **kw)
         if res is not None:
             return res
-        if unsupported(controller, Kinematic()) is None and type(controller) not in PATH_FOLLOWERS:
-            controller = CompiledController(controller)
+        controller = with_compiled_step(controller)
     return numpy_simulate(controller, plant, reference, pose0, n_steps, on_step=on_step, **kw)

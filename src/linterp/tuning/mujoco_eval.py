@@ -58,9 +58,9 @@ def run_block_mujoco(sset: ScenarioSet, scenarios: list, controller, reach_dista
                      plant_options: dict | None = None) -> dict:  # fmt: skip
     """:func:`~linterp.tuning.robust.run_block` on the MuJoCo plant: member c·S + s is
     candidate c on scenario s with scenario s's MuJoCo parameters; the commands are the
-    compiled controller step's where it covers the controller."""
-    from ..native.loop import CompiledController, unsupported
-    from ..plants import Kinematic
+    compiled controller step's where it covers the controller (the path followers, which
+    read the whole reference, run their numpy step)."""
+    from ..native.loop import with_compiled_step
     from ..plants.mujoco_rollout import MujocoBatch
 
     S = len(scenarios)
@@ -71,10 +71,8 @@ def run_block_mujoco(sset: ScenarioSet, scenarios: list, controller, reach_dista
     run_plant = plant
     if isinstance(pioneer, ActuatorDisturbance):
         run_plant = ActuatorDisturbance(plant, pioneer.deltas)
-    if unsupported(controller, Kinematic()) is None:
-        controller = CompiledController(controller)
     res = simulate(
-        controller, run_plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=False,
+        with_compiled_step(controller), run_plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=False,
         window=CostWindow(0.0, reach_distance), divergence_distance=sset.divergence_distance,
         saturation=(plant.v_max, plant.w_max),
     )  # fmt: skip
