@@ -15,12 +15,14 @@ percentile on each plant) to --out/transfer_{model}.md, atomically. Usage:
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
 import time
 from pathlib import Path
 
 from linterp.api import validate
-from linterp.io.results import atomic_path
+from linterp.io.results import atomic_path, read_frame
 
 LABELS = ["li_p0", "li_p1", "li_p2", "vfo_p0", "kanayama_p0", "li_p1_conditional",
           "li_p2_conditional"]  # fmt: skip
@@ -40,9 +42,22 @@ def _set_hash() -> str:
     return hashlib.sha256(toml).hexdigest()[:16]
 
 
-def _cells(s: dict) -> str:
-    never = s["infinite_cost"] - s["diverged"]
-    return f"{s['diverged']} | {never} | {s['median']:.4g} | {s['p95']:.4g}"
+def _num(v) -> str:
+    """A cost to 4 digits; None or +inf (over half, or 5 %, of the runs infinite) as ∞."""
+    return "∞" if v is None or not math.isfinite(v) else f"{v:.4g}"
+
+
+def _cells(stem: Path) -> tuple[str, dict]:
+    """(the table cells of one validation, its JSON summary): diverged, never reached, the
+    reach cost's median and P95, then the whole-run cost's median and P95 over the runs
+    that did not diverge (finite for a follower that trails the clock and never reaches)."""
+    summary = json.loads(stem.with_name(stem.name + ".json").read_text())
+    table, _ = read_frame(stem.with_name(stem.name + ".parquet"))
+    whole = table.loc[table["status"] != "diverged", "cost_whole"]
+    never = summary["infinite_cost"] - summary["diverged"]
+    cells = [summary["diverged"], never, _num(summary["median"]), _num(summary["p95"]),
+             _num(whole.median()), _num(whole.quantile(0.95))]  # fmt: skip
+    return " | ".join(str(c) for c in cells), summary
 
 
 def validation_files(out: Path, label: str, model: str, benchmark: Path | None = None):
@@ -55,17 +70,17 @@ def validation_files(out: Path, label: str, model: str, benchmark: Path | None =
     return Path(f"{stem}-analytic"), Path(f"{stem}-mujoco")
 
 
-def _row_from_files(out: Path, label: str, model: str, benchmark: Path | None = None):
-    """(table row or None, MuJoCo summary) from the JSON summaries of an earlier run."""
-    import json
-
-    fa, fm = (f.with_name(f.name + ".json") for f in validation_files(out, label, model, benchmark))
-    if not fm.exists():
+def _row_from_files(out: Path, label: str, model: str, benchmark: Path | None = None,
+                    wall: str | None = None):  # fmt: skip
+    """(table row or None, MuJoCo summary) from the files of a run; ``wall`` the last
+    cell (default: the MuJoCo validation's own wall time)."""
+    fa, fm = validation_files(out, label, model, benchmark)
+    if not fm.with_name(fm.name + ".json").exists():
         return None, None
-    ana, mj = json.loads(fa.read_text()), json.loads(fm.read_text())
+    (ana, _), (mj_cells, mj) = _cells(fa), _cells(fm)
     gains_txt = ", ".join(f"{k}={v:.4g}" for k, v in mj["gains"].items())
-    wall = f"{mj['wall_time_s']:.0f} s"
-    return f"| {label} | {gains_txt} | {_cells(ana)} | {_cells(mj)} | {wall} |", mj
+    wall = wall or f"{mj['wall_time_s']:.0f} s"
+    return f"| {label} | {gains_txt} | {ana} | {mj_cells} | {wall} |", mj
 
 
 def main():
@@ -108,23 +123,19 @@ def _run_label(a, label: str) -> tuple[str, dict]:
     gains = a.gains / f"tune_robust-v1_{label}_candidates.parquet"
     common = dict(gains=gains, scenario_set="robust-v1", best=True, n_scenarios=a.n_scenarios,
                   seed=0, out=a.out)  # fmt: skip
-    ana, _ = validate(**common, label=f"{label}_pioneer")
+    validate(**common, label=f"{label}_pioneer")
     t0 = time.perf_counter()
     opts = MODELS[a.model] | {"nthread": a.threads}
-    mj, _ = validate(**common, label=f"{label}_mujoco_{a.model}", plant="mujoco",
-                     plant_options=opts)  # fmt: skip
+    validate(**common, label=f"{label}_mujoco_{a.model}", plant="mujoco", plant_options=opts)
     wall, load = time.perf_counter() - t0, os.getloadavg()[0]
-    gains_txt = ", ".join(f"{k}={v:.4g}" for k, v in mj["gains"].items())
-    row = (
-        f"| {label} | {gains_txt} | {_cells(ana)} | {_cells(mj)} | {wall:.0f} s (load {load:.1f}) |"
-    )
+    row, mj = _row_from_files(a.out, label, a.model, wall=f"{wall:.0f} s (load {load:.1f})")
     return row, mj["versions"]
 
 
 def _write_table(a, rows: list, versions: dict) -> None:
-    head = ("| gains | values | analytic: diverged | never reached | median | P95 | "
-            "MuJoCo: diverged | never reached | median | P95 | MuJoCo wall time |\n"
-            "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    cols = "diverged | never reached | median | P95 | whole-run median | whole-run P95"
+    head = (f"| gains | values | analytic: {cols} | MuJoCo: {cols} | MuJoCo wall time |\n"
+            "|---|---|" + "---|" * 13)  # fmt: skip
     source = (
         f"the gains of `linterp benchmark` in {a.benchmark} (each controller tuned on robust-v1 "
         "as its benchmark.json says)"
@@ -135,7 +146,9 @@ def _write_table(a, rows: list, versions: dict) -> None:
         f"# Sim-to-sim transfer of the robust gains (MuJoCo model: {a.model})\n\n"
         f"{a.n_scenarios} fresh scenarios of 'robust-v1' (validation stream, seed 0; the set's "
         f"TOML has sha256 {_set_hash()}…), the same on "
-        "both plants; cost eq. (25) from reaching 0.05 m; MuJoCo options "
+        "both plants; cost eq. (25) from reaching 0.05 m (∞: more than half, or 5 %, of the "
+        "runs never reached), and over the whole run for the runs that did not diverge; "
+        "MuJoCo options "
         f"{MODELS[a.model] or 'the reference model'}; gains: {source}; versions {versions}. "
         "Generated by scripts/mujoco_transfer.py.\n\n" + head + "\n" + "\n".join(rows) + "\n"
     )
