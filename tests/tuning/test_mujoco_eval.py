@@ -84,6 +84,7 @@ def test_validate_plant_mujoco_records_the_plant_and_its_version(tmp_path):
         (["--plant", "mujoco", "--plant-option", "tyre=1"], "plant option 'tyre' is not one of"),
         (["--plant", "mujoco", "--plant-option", "timestep=fast"], "must be a number"),
         (["--plant", "mujoco", "--plant-option", "timestep=0.5"], "plant.timestep"),
+        (["--plant", "mujoco", "--plant-option", "friction=-1"], "plant.friction"),
         (["--plant-option", "timestep=0.005"], "apply to --plant mujoco only"),
     ],
 )
@@ -141,3 +142,29 @@ def test_every_tracker_validates_on_mujoco_and_a_block_equals_each_run_alone(tmp
         alone = run_block_mujoco(sset, [scen[m % 2]], _member(ctrl, m), 0.05)
         for k, v in alone.items():
             np.testing.assert_array_equal(block[k][m], v[0], err_msg=f"{k}, member {m}")
+
+
+def test_a_fixed_plant_parameter_replaces_the_sets_spread_for_every_scenario(tmp_path):
+    """--plant-option friction=μ: every scenario on that floor; at the value a scenario drew,
+    the run is that scenario's own, bit for bit."""
+    sset = load_scenario_set(_tiny_set(tmp_path))
+    scen = sset.draw(0, 2)
+    drawn = mujoco_members(sset, scen)
+    fixed = mujoco_members(sset, scen, {"friction": 0.6, "nthread": 2})
+    assert (fixed["friction"] == 0.6).all() and (fixed["mass"] == drawn["mass"]).all()
+    one = LinearInterpolation.from_roots(np.array([[0.9, 0.92]]), sset.Ts)
+    own = run_block_mujoco(sset, [scen[1]], one, 0.05)
+    same = run_block_mujoco(sset, [scen[1]], one, 0.05, {"friction": drawn["friction"][1]})
+    other = run_block_mujoco(sset, [scen[1]], one, 0.05, {"friction": 0.6})
+    for k in own:
+        np.testing.assert_array_equal(own[k], same[k], err_msg=k)
+    assert other["cost_whole"][0] != own["cost_whole"][0]
+    args = ["validate", "--gains", "tests/data/tune_li_lsq_p2_head12.parquet", "--scenario-set",
+            str(_tiny_set(tmp_path)), "--n-scenarios", "2", "--out", str(tmp_path / "v"),
+            "--label", "mu", "--plant", "mujoco", "--plant-option", "friction=0.6"]  # fmt: skip
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    from linterp.io.results import read_frame
+
+    table, _ = read_frame(tmp_path / "v" / "validate_mu.parquet")
+    assert (table["friction"] == 0.6).all() and table["mass"].nunique() == 2

@@ -214,8 +214,10 @@ def validate(
     return summary, write_validation(summary, table, out)
 
 
+# the last four fix a parameter the scenario set otherwise spreads (docs/mujoco.md)
 _MUJOCO_OPTIONS = ("kv", "ki", "torque_limit", "armature", "timestep", "cone", "effective_track",
-                   "v_max", "w_max", "accel", "rot_accel", "nthread")  # fmt: skip
+                   "v_max", "w_max", "accel", "rot_accel", "nthread", "friction", "mass",
+                   "wheel_radius", "track")  # fmt: skip
 
 
 def _mujoco_options(plant: str, options: dict | None) -> dict | None:

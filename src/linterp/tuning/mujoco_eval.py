@@ -39,19 +39,24 @@ MUJOCO_SPREAD = {
 }
 
 
-def mujoco_members(sset: ScenarioSet, scenarios: list) -> dict[str, np.ndarray]:
-    """Each scenario's MuJoCo parameters, (S,) arrays, from its drawn θ1..θ4."""
+def mujoco_members(sset: ScenarioSet, scenarios: list, options: dict | None = None
+                   ) -> dict[str, np.ndarray]:  # fmt: skip
+    """Each scenario's MuJoCo parameters, (S,) arrays, from its drawn θ1..θ4; a parameter
+    among the plant ``options`` (friction, mass, wheel_radius, track) is that value for
+    every scenario instead (a what-if: the same scenarios on one floor, say)."""
     S = len(scenarios)
+    fixed = {k: np.full(S, float(v)) for k, v in (options or {}).items() if k in MUJOCO_SPREAD}
     if sset.spread > 0:
         nominal = np.stack([np.asarray(PIONEER_PARAMETERS[sc.parameters]) for sc in scenarios])
         theta = np.stack([sc.theta for sc in scenarios])
         unit = (theta / nominal - 1.0) / sset.spread  # 2u − 1, in [−1, 1]
     else:
         unit = np.zeros((S, 6))
-    return {
+    spread = {
         k: nom * (1.0 + width * unit[:, i])
         for i, (k, (nom, width)) in enumerate(MUJOCO_SPREAD.items())
     }
+    return spread | fixed
 
 
 def run_block_mujoco(sset: ScenarioSet, scenarios: list, controller, reach_distance: float,
@@ -66,8 +71,10 @@ def run_block_mujoco(sset: ScenarioSet, scenarios: list, controller, reach_dista
     S = len(scenarios)
     reps = controller.batch // S
     ref, pose0, speeds0, pioneer = scenario_batch(sset, scenarios, reps)
-    members = {k: np.tile(v, reps) for k, v in mujoco_members(sset, scenarios).items()}
-    plant = MujocoBatch(**members, **(plant_options or {}))
+    opts = dict(plant_options or {})
+    members = {k: np.tile(v, reps) for k, v in mujoco_members(sset, scenarios, opts).items()}
+    shared = {k: v for k, v in opts.items() if k not in members}
+    plant = MujocoBatch(**members, **shared)
     run_plant = plant
     if isinstance(pioneer, ActuatorDisturbance):
         run_plant = ActuatorDisturbance(plant, pioneer.deltas)

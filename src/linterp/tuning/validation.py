@@ -147,5 +147,5 @@ def _on_mujoco(summary: dict, table, options: dict, sset, scen) -> None:
 
     summary.update(plant="mujoco", plant_options=dict(options),
                    versions=library_versions("mujoco", scipy=True))  # fmt: skip
-    for k, v in mujoco_members(sset, scen).items():
+    for k, v in mujoco_members(sset, scen, options).items():
         table[k] = v
