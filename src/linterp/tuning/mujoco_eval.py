@@ -79,8 +79,8 @@ def run_block_mujoco(sset: ScenarioSet, scenarios: list, controller, reach_dista
     if isinstance(pioneer, ActuatorDisturbance):
         run_plant = ActuatorDisturbance(plant, pioneer.deltas)
     res = simulate(
-        with_compiled_step(controller), run_plant, ref, pose0, sset.n_steps, speeds0=speeds0, record=False,
-        window=CostWindow(0.0, reach_distance), divergence_distance=sset.divergence_distance,
-        saturation=(plant.v_max, plant.w_max),
+        with_compiled_step(controller), run_plant, ref, pose0, sset.n_steps, speeds0=speeds0,
+        record=False, window=CostWindow(0.0, reach_distance),
+        divergence_distance=sset.divergence_distance, saturation=(plant.v_max, plant.w_max),
     )  # fmt: skip
     return scenario_columns(res.values, res.diverged_at, res.window_start)
